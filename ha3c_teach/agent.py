@@ -1,0 +1,228 @@
+"""The HA3C agent: acting, one update (eq. 1, 3, 4, 5), checkpoint copies, save/load.
+
+Symbols (paper §4.2): f, g the encoders (`encoder`); sigma^F the fixed encoder
+used by actor and critic (`fixed_encoder`); sigma^T its target
+(`fixed_encoder_target`), used for the critic's targets; mu the actor, Q the twin
+critic, with targets `actor_target`, `critic_target`.
+
+Why three encoders?  The encoder is trained every step (eq. 1).  If the critic
+read it directly, its inputs would drift under it at every step.  So the critic
+and actor read a frozen copy (fixed), refreshed every t_tar steps, and the
+critic's targets read the copy before that (fixed target) -- the encoder the
+target critic itself was trained with.
+
+Actions are in [-1, 1]^A inside the agent; the training loop rescales them.
+The same class runs every preset; `Config` switches parts off.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from .config import Config
+from .nets import Actor, Critic, Encoder
+
+
+def lap_huber(td: torch.Tensor, min_priority: float) -> torch.Tensor:
+    """LAP's Huber loss: 0.5 delta^2 where |delta| < P_m, else P_m |delta|.
+    td: (B, 2) absolute TD errors of both heads; summed over heads, mean over batch."""
+    return torch.where(td < min_priority, 0.5 * td.pow(2), min_priority * td).sum(1).mean()
+
+
+class HA3C:
+    def __init__(self, state_dim: int, action_dim: int, cfg: Config | None = None,
+                 device: str | torch.device = "cpu", seed: int = 0):
+        self.cfg = cfg = cfg or Config()
+        self.state_dim, self.action_dim = state_dim, action_dim
+        self.device = torch.device(device)
+        torch.manual_seed(seed)
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(seed + 1)
+        dev = self.device
+
+        self.actor = Actor(state_dim, action_dim, cfg).to(dev)
+        self.critic = Critic(state_dim, action_dim, cfg).to(dev)
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.checkpoint_actor = copy.deepcopy(self.actor)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
+        if cfg.encoder:
+            self.encoder = Encoder(state_dim, action_dim, cfg).to(dev)
+            self.fixed_encoder = copy.deepcopy(self.encoder)
+            self.fixed_encoder_target = copy.deepcopy(self.encoder)
+            self.checkpoint_encoder = copy.deepcopy(self.encoder)
+            self.encoder_opt = torch.optim.Adam(self.encoder.parameters(), lr=cfg.encoder_lr)
+        else:
+            self.encoder = self.fixed_encoder = self.fixed_encoder_target = self.checkpoint_encoder = None
+
+        # Value clipping (eq. 3): bounds in use, and the running extremes of the targets.
+        self.q_min, self.q_max = 0.0, 0.0
+        self.running_min, self.running_max = 1e8, -1e8
+        self.training_steps = 0
+
+    # ------------------------------------------------------------------ acting
+    @torch.no_grad()
+    def act(self, window, explore: bool = False, use_checkpoint: bool = False) -> np.ndarray:
+        """a_t = mu(f(s_{k,t}), s_t) [+ N(0, sigma_e)], clipped to [-1, 1].
+        window: (k, d) or (B, k, d) -> (A,) or (B, A)."""
+        w = torch.as_tensor(window, dtype=torch.float32, device=self.device)
+        single = w.dim() == 2
+        w = w.unsqueeze(0) if single else w
+        actor = self.checkpoint_actor if use_checkpoint else self.actor
+        encoder = self.checkpoint_encoder if use_checkpoint else self.fixed_encoder
+        zs = encoder.zs(w) if encoder is not None else None
+        a = actor(w[:, -1], zs)
+        if explore:
+            noise = torch.randn(a.shape, generator=self.generator, device=self.device)
+            a = (a + noise * self.cfg.exploration_noise).clamp(-1, 1)
+        a = a.cpu().numpy()
+        return a[0] if single else a
+
+    # ----------------------------------------------------------------- losses
+    def encoder_loss(self, window, action, next_window) -> torch.Tensor:
+        """Eq. 1: || g(f(s_{k,t}), a_t) - sg(f(s_{k,t+1})) ||^2 (target from the current encoder)."""
+        with torch.no_grad():
+            next_zs = self.encoder.zs(next_window)
+        pred_next_zs = self.encoder.zsa(self.encoder.zs(window), action)
+        return F.mse_loss(pred_next_zs, next_zs)
+
+    @torch.no_grad()
+    def td_target(self, reward, next_window, not_done) -> torch.Tensor:
+        """Eq. 3 target: r + gamma * not_done * clip(min_i Q^T_i(s', a'), Q_min, Q_max),
+        a' = mu^T(s') + clip(N(0, sigma_T), -c, c), all read through sigma^T.  (B, 1)."""
+        c = self.cfg
+        s_next = next_window[:, -1]
+        zs = self.fixed_encoder_target.zs(next_window) if c.encoder else None
+        noise = torch.randn((s_next.shape[0], self.action_dim), generator=self.generator, device=self.device)
+        noise = (noise * c.target_policy_noise).clamp(-c.noise_clip, c.noise_clip)
+        next_action = (self.actor_target(s_next, zs) + noise).clamp(-1, 1)
+        zsa = self.fixed_encoder_target.zsa(zs, next_action) if c.encoder else None
+        q_next = self.critic_target(s_next, next_action, zsa, zs).min(1, keepdim=True)[0]
+        if c.value_clipping:
+            q_next = q_next.clamp(self.q_min, self.q_max)
+        target = reward + not_done * c.gamma * q_next
+        self.running_max = max(self.running_max, float(target.max()))
+        self.running_min = min(self.running_min, float(target.min()))
+        return target
+
+    def critic_loss(self, window, action, target):
+        """Eq. 3 loss with inputs through sigma^F.  Returns (loss, |delta| of shape (B, 2))."""
+        s_t = window[:, -1]
+        if self.cfg.encoder:
+            with torch.no_grad():
+                zs = self.fixed_encoder.zs(window)
+                zsa = self.fixed_encoder.zsa(zs, action)
+        else:
+            zs = zsa = None
+        q = self.critic(s_t, action, zsa, zs)                  # (B, 2)
+        td = (q - target).abs()                                # (B, 2)
+        loss = lap_huber(td, self.cfg.min_priority) if self.cfg.lap else td.pow(2).sum(1).mean()
+        return loss, td, zs
+
+    def actor_loss(self, window, zs=None) -> torch.Tensor:
+        """Eq. 4: -mean Q(s_t, mu(z^s, s_t)) over both heads, with z^s from sigma^F."""
+        s_t = window[:, -1]
+        a = self.actor(s_t, zs)
+        zsa = self.fixed_encoder.zsa(zs, a) if self.cfg.encoder else None
+        q = self.critic(s_t, a, zsa, zs)
+        return -(q.mean() if self.cfg.encoder else q[:, 0].mean())   # TD7 averages heads; TD3 uses Q1
+
+    # ----------------------------------------------------------------- update
+    def update(self, batch) -> dict:
+        """One training step on a batch (s_{k,t}, a, r, s_{k,t+1}, not_done).
+
+        Returns the losses, the new LAP priorities (B,) and whether the targets were
+        refreshed; the caller writes the priorities back to the replay buffer."""
+        window, action, reward, next_window, not_done = batch
+        c = self.cfg
+        self.training_steps += 1
+        info = {}
+        if c.encoder:                                          # eq. 1
+            loss = self.encoder_loss(window, action, next_window)
+            self.encoder_opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.encoder_opt.step()
+            info["encoder_loss"] = loss.item()
+
+        target = self.td_target(reward, next_window, not_done)    # eq. 3
+        loss, td, zs = self.critic_loss(window, action, target)
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_opt.step()
+        info["critic_loss"] = loss.item()
+        info["priority"] = td.max(1)[0].clamp(min=c.min_priority).pow(c.alpha)  # LAP
+
+        actor_updated = self.training_steps % c.policy_freq == 0
+        if actor_updated:                                     # eq. 4, every t_pol steps
+            loss = self.actor_loss(window, zs)
+            self.actor_opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.actor_opt.step()
+            info["actor_loss"] = loss.item()
+        info["actor_updated"] = actor_updated
+
+        if c.target_update == "hard":                         # eq. 5, every t_tar steps
+            info["targets_updated"] = self.training_steps % c.target_update_rate == 0
+            if info["targets_updated"]:
+                self.update_targets()
+        else:                                                 # TD3: Polyak, with the actor
+            info["targets_updated"] = actor_updated
+            if actor_updated:
+                self.soft_update_targets()
+        return info
+
+    def train_step(self, replay) -> dict:
+        """Sample a batch, update, write priorities back (and reset the max at target updates)."""
+        info = self.update(replay.sample(self.cfg.batch_size))
+        replay.update_priority(info["priority"])
+        if info["targets_updated"] and self.cfg.target_update == "hard":
+            replay.reset_max_priority()
+        return info
+
+    def update_targets(self) -> None:
+        """Eq. 5, in TD7's order (REFERENCE.md decision: the paper's labels look swapped):
+        theta^T <- theta, phi^T <- phi, sigma^T <- sigma^F, sigma^F <- sigma, so the target
+        critic always reads the encoder it was trained with.  Value-clip bounds refresh too."""
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        if self.cfg.encoder:
+            self.fixed_encoder_target.load_state_dict(self.fixed_encoder.state_dict())
+            self.fixed_encoder.load_state_dict(self.encoder.state_dict())
+        self.q_min, self.q_max = self.running_min, self.running_max
+
+    @torch.no_grad()
+    def soft_update_targets(self) -> None:
+        tau = self.cfg.tau
+        for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
+            for p, tp in zip(net.parameters(), target.parameters()):
+                tp.lerp_(p, tau)
+
+    def save_checkpoint(self) -> None:
+        """The current actor and fixed encoder become the checkpoint policy."""
+        self.checkpoint_actor.load_state_dict(self.actor.state_dict())
+        if self.cfg.encoder:
+            self.checkpoint_encoder.load_state_dict(self.fixed_encoder.state_dict())
+
+    # ------------------------------------------------------------- save / load
+    _NETS = ("actor", "critic", "actor_target", "critic_target", "checkpoint_actor",
+             "encoder", "fixed_encoder", "fixed_encoder_target", "checkpoint_encoder")
+    _OPTS = ("actor_opt", "critic_opt", "encoder_opt")
+
+    def state_dict(self) -> dict:
+        d = {name: getattr(self, name).state_dict() for name in self._NETS + self._OPTS
+             if getattr(self, name, None) is not None}
+        d["scalars"] = {"q_min": self.q_min, "q_max": self.q_max, "running_min": self.running_min,
+                        "running_max": self.running_max, "training_steps": self.training_steps}
+        d["generator"] = self.generator.get_state()
+        return d
+
+    def load_state_dict(self, d: dict) -> None:
+        for name in self._NETS + self._OPTS:
+            if getattr(self, name, None) is not None:
+                getattr(self, name).load_state_dict(d[name])
+        for key, value in d["scalars"].items():
+            setattr(self, key, value)
+        self.generator.set_state(d["generator"])

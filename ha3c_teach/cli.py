@@ -1,0 +1,109 @@
+"""Command line: ``python -m ha3c_teach train|plot ...``.  Thin: parse, then call the modules."""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import MISSING, fields
+from pathlib import Path
+
+from .config import PRESETS, Config, make_config
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("hyper-parameters (defaults: the preset's values; HA3C's are the paper's Table 5)")
+    for f in fields(Config):
+        flag = "--" + f.name.replace("_", "-")
+        default = f.default if f.default is not MISSING else None
+        help_ = f"{f.metadata.get('help', '')} (HA3C default: {default})"
+        if f.type in (bool, "bool"):
+            g.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_)
+        else:
+            typ = {"int": int, "float": float, "str": str}.get(f.type if isinstance(f.type, str) else f.type.__name__)
+            g.add_argument(flag, dest=f.name, type=typ, default=None, help=help_)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m ha3c_teach", description="HA3C, taught and reimplemented.")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train an agent on a Gymnasium env and write a run folder",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    t.add_argument("--algo", default="ha3c", help=f"preset: {', '.join(PRESETS)}")
+    t.add_argument("--env", default="Hopper-v4", help="Gymnasium env id with bounded Box actions")
+    t.add_argument("--steps", type=int, default=300_000, help="total environment steps of the run")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", type=Path, default=None, help="run folder (evaluations.csv, run.json, model.pt)")
+    t.add_argument("--device", default="auto", help="auto (CUDA when present, else CPU), cpu, cuda, cuda:1, ...")
+    t.add_argument("--small", action="store_true",
+                   help="small budget for notebooks and tests (start steps 1000, batch 64, eval every 1000 "
+                        "steps over 3 episodes); labelled 'small' in run.json, not the paper's budget")
+    t.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    t.add_argument("--save-states", type=int, default=5000, help="visited states to subsample into visited_states.npz (0: none)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+    _add_config_options(t)
+
+    pl = sub.add_parser("plot", help="plot learning curves of run folders against the paper's numbers")
+    pl.add_argument("runs", type=Path, nargs="+", help="run folders or folders holding them")
+    pl.add_argument("--out", type=Path, default=Path("learning_curves.png"))
+    pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+    return p
+
+
+def budget_label(args, cfg: Config) -> str:
+    """Says plainly whether a run used the paper's budget (Table 5 values, >= 300K steps)."""
+    if args.small:
+        return "small (--small): not the paper's budget"
+    paper = make_config(args.algo, env_id=args.env)
+    changed = sorted(k for k, v in cfg.to_dict().items() if paper.to_dict()[k] != v)
+    if not changed and args.steps >= 300_000:
+        return "paper"
+    parts = ([f"{args.steps} steps"] if args.steps < 300_000 else []) + [f"{k}={getattr(cfg, k)}" for k in changed]
+    return "reduced, not the paper's budget: " + ", ".join(parts)
+
+
+def cmd_train(args) -> int:
+    import torch
+    from .train import Trainer
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    overrides = {f.name: getattr(args, f.name) for f in fields(Config)}
+    cfg = make_config(args.algo, env_id=args.env, small=args.small, **overrides)
+    if args.out is not None and (args.out / "run.json").exists():
+        raise FileExistsError(f"{args.out} already holds a run; choose another --out or delete it")
+    trainer = Trainer(args.env, cfg, steps=args.steps, seed=args.seed, out=args.out, device=args.device,
+                      progress=not args.no_progress, preset=args.algo,
+                      budget=budget_label(args, cfg),
+                      save_states=args.save_states)
+    rows = trainer.run()
+    last = rows[-1] if rows else None
+    msg = f"done: {args.steps} steps, {trainer.agent.training_steps} updates, {trainer.wall_s:.0f} s"
+    if last:
+        msg += f", last evaluation {last['return_mean']:.1f} ± {last['return_std']:.1f}"
+    if args.out:
+        msg += f"; results in {args.out}"
+    print(msg)
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plots import plot_runs_to_file
+    plot_runs_to_file(args.runs, args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return {"train": cmd_train, "plot": cmd_plot}[args.command](args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, FileExistsError, FileNotFoundError, RuntimeError) as e:
+        if args.debug:
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        return 2

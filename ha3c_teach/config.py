@@ -1,0 +1,143 @@
+"""Hyper-parameters of HA3C and the presets built from them.
+
+One dataclass, `Config`, holds every value the agent and the training loop use.
+Its defaults are the paper's Table 5 (HA3C).  The fields are grouped by the
+idea each value comes from, so a reader can see which part of the algorithm a
+number belongs to.  A preset (`ha3c`, `no_aug`, `copy_aug`, `concat_aug`,
+`td7`, `td3`) is a small dict of overrides applied to these defaults: the
+variants are configurations of one agent, never copies of it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields, replace
+
+HISTORY_MODES = ("cnn", "none", "copy", "concat")
+CONV_KERNEL = 3  # Pseudocode 3: Conv2d kernel (3, state_dim) over the k-1 past states
+
+
+@dataclass(frozen=True)
+class Config:
+    # --- Historical augmentation (paper §4.1, §5.2, §5.3) -----------------
+    history: str = field(default="cnn", metadata={"help": "history branch of f: cnn (HA3C), none (No-Aug), copy (Copy-Aug: s_t copied into the CNN), concat (k states concatenated, no CNN)"})
+    k: int = field(default=6, metadata={"help": "length k of the state trajectory s_{k,t}"})
+    N: int = field(default=8, metadata={"help": "size N of the compressed history s_{k-1,t-1}"})
+    conv_channels: int = field(default=64, metadata={"help": "kernels of the history Conv2d (Pseudocode 3)"})
+    # --- Representation learning, SALE (TD7; paper eq. 1) -----------------
+    encoder: bool = field(default=True, metadata={"help": "learn f and g (False gives plain TD3 networks)"})
+    zs_dim: int = field(default=256, metadata={"help": "size of z^s and z^{s,a} (not in the paper; TD7's value)"})
+    hidden_dim: int = field(default=256, metadata={"help": "width of the hidden layers"})
+    encoder_lr: float = field(default=6e-4, metadata={"help": "l_e, encoder learning rate"})
+    # --- TD3 (actor-critic, eq. 3 and 4) -----------------------------------
+    actor_lr: float = field(default=3e-4, metadata={"help": "l_p, actor learning rate"})
+    critic_lr: float = field(default=3e-4, metadata={"help": "l_Q, critic learning rate"})
+    gamma: float = field(default=0.99, metadata={"help": "discount (Hopper uses 0.992, set automatically)"})
+    policy_freq: int = field(default=3, metadata={"help": "t_pol, actor update period in training steps"})
+    target_policy_noise: float = field(default=0.05, metadata={"help": "sigma_T, std of the target policy noise"})
+    noise_clip: float = field(default=0.11, metadata={"help": "c, target noise is clipped to [-c, c]"})
+    exploration_noise: float = field(default=0.1, metadata={"help": "sigma_e, std of the exploration noise"})
+    target_update: str = field(default="hard", metadata={"help": "hard: copy every t_tar steps (TD7, eq. 5); soft: Polyak averaging (TD3)"})
+    target_update_rate: int = field(default=250, metadata={"help": "t_tar, steps between hard target updates"})
+    tau: float = field(default=0.005, metadata={"help": "Polyak rate for soft target updates"})
+    value_clipping: bool = field(default=True, metadata={"help": "clip the target Q to the running [Q_min, Q_max] (eq. 3)"})
+    # --- LAP replay (Fujimoto et al. 2020) ---------------------------------
+    lap: bool = field(default=True, metadata={"help": "prioritised LAP replay with the LAP-Huber loss; False: uniform replay and MSE"})
+    alpha: float = field(default=0.25, metadata={"help": "alpha, amount of prioritisation"})
+    min_priority: float = field(default=1.1, metadata={"help": "P_m, minimum priority and Huber threshold"})
+    buffer_size: int = field(default=1_000_000, metadata={"help": "replay capacity in stored states"})
+    batch_size: int = field(default=512, metadata={"help": "batch size for actor and critic"})
+    # --- Policy checkpoints (TD7 §4.3; HA3C Table 5) -----------------------
+    checkpoints: bool = field(default=True, metadata={"help": "TD7-style policy checkpoints with updates at episode ends"})
+    t_ear: int = field(default=1, metadata={"help": "episodes assessing a checkpoint candidate before T_ear"})
+    t_lat: int = field(default=10, metadata={"help": "episodes assessing a checkpoint candidate after T_ear"})
+    T_ear: int = field(default=750_000, metadata={"help": "training steps after which t_lat applies"})
+    checkpoint_reset_weight: float = field(default=0.9, metadata={"help": "the best minimum return is scaled by this at T_ear (TD7)"})
+    # --- Training loop (Algorithm 1, App. G) -------------------------------
+    start_steps: int = field(default=25_000, metadata={"help": "steps of uniformly random actions before learning"})
+    eval_freq: int = field(default=5_000, metadata={"help": "environment steps between evaluations"})
+    eval_episodes: int = field(default=10, metadata={"help": "episodes per evaluation, without noise"})
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def replace(self, **changes) -> "Config":
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Config":
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown config keys {sorted(unknown)}")
+        return cls(**d)
+
+    @property
+    def window(self) -> int:
+        """How many states the agent sees: k for the history variants, 1 otherwise."""
+        return 1 if self.history == "none" or not self.encoder else self.k
+
+
+def validate(c: Config) -> None:
+    """Raise ValueError with a one-line message naming the bad value and the fix."""
+    if c.history not in HISTORY_MODES:
+        raise ValueError(f"history={c.history!r} is not one of {HISTORY_MODES}")
+    if c.k < 1:
+        raise ValueError(f"k={c.k} must be >= 1")
+    if c.history in ("cnn", "copy") and c.k - 1 < CONV_KERNEL:
+        # Decision (REFERENCE.md): we reject rather than pad.  The Conv2d kernel spans
+        # 3 past states, so s_{k-1,t-1} needs k-1 >= 3.
+        raise ValueError(f"k={c.k} is too small for the history CNN: its kernel spans {CONV_KERNEL} past states, so use k >= {CONV_KERNEL + 1} (or --history concat/none)")
+    if c.N <= 0:
+        raise ValueError(f"N={c.N} must be a positive number of compressed features")
+    for name in ("batch_size", "buffer_size", "policy_freq", "target_update_rate", "t_ear", "t_lat",
+                 "eval_freq", "eval_episodes", "zs_dim", "hidden_dim", "conv_channels"):
+        if getattr(c, name) <= 0:
+            raise ValueError(f"{name}={getattr(c, name)} must be > 0")
+    if c.start_steps < 0:
+        raise ValueError(f"start_steps={c.start_steps} must be >= 0")
+    if not 0 < c.gamma <= 1:
+        raise ValueError(f"gamma={c.gamma} must lie in (0, 1]")
+    if c.target_update not in ("hard", "soft"):
+        raise ValueError(f"target_update={c.target_update!r} must be 'hard' or 'soft'")
+    if not c.encoder and c.history != "none":
+        raise ValueError("encoder=False (plain TD3) has no state encoder, so it needs history='none'")
+
+
+# Presets: overrides of the Table 5 defaults.  TD7's values are from its paper
+# (Fujimoto et al., 2023, Table 3); TD3's from Fujimoto et al. (2018).
+_TD7 = dict(history="none", batch_size=256, policy_freq=2, target_policy_noise=0.2, noise_clip=0.5,
+            alpha=0.4, min_priority=1.0, encoder_lr=3e-4, t_lat=20)
+PRESETS: dict[str, dict] = {
+    "ha3c": {},
+    "no_aug": dict(history="none"),
+    "copy_aug": dict(history="copy"),
+    "concat_aug": dict(history="concat"),
+    "td7": _TD7,
+    "td3": dict(history="none", encoder=False, lap=False, checkpoints=False, value_clipping=False,
+                target_update="soft", batch_size=256, policy_freq=2, target_policy_noise=0.2,
+                noise_clip=0.5),
+}
+
+# The small budget for notebooks and tests.  Not the paper's budget: results say so.
+SMALL_BUDGET = dict(start_steps=1_000, batch_size=64, eval_freq=1_000, eval_episodes=3, buffer_size=100_000)
+
+# Environment-specific values (paper App. G: "For Hopper, gamma is set as 0.992").
+ENV_OVERRIDES = {"Hopper": dict(gamma=0.992)}
+
+
+def make_config(preset: str = "ha3c", env_id: str | None = None, small: bool = False, **overrides) -> Config:
+    """Defaults -> preset -> environment -> small budget -> explicit overrides."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    values = dict(PRESETS[preset])
+    if env_id is not None:
+        for prefix, env_values in ENV_OVERRIDES.items():
+            if env_id.split("/")[-1].startswith(prefix):
+                values.update(env_values)
+    if small:
+        values.update(SMALL_BUDGET)
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    return Config(**values)

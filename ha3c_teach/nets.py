@@ -1,0 +1,160 @@
+"""The networks of HA3C (paper App. G, Pseudocode 1-3).
+
+Shapes: B batch, k window length, d = state_dim, A = action_dim, Z = zs_dim.
+A window s_{k,t} has shape (B, k, d), oldest state first, s_t last.
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .config import CONV_KERNEL, Config
+
+
+def avg_l1_norm(x: torch.Tensor, eps: float = 1e-8) -> torch.Tensor:
+    """AvgL1Norm(x) = x / mean(|x|) over the feature axis (TD7 §4.1)."""
+    return x / x.abs().mean(-1, keepdim=True).clamp(min=eps)
+
+
+class HistoryBranch(nn.Module):
+    """Compresses s_{k-1,t-1} (B, k-1, d) to N numbers (Pseudocode 3, first four lines).
+
+    Conv2d(1 -> C, kernel (3, d)) -> (B, C, k-3) -> global max and global mean over
+    time, concatenated -> (B, 2C) -> Linear(2C, N) -> ELU -> AvgL1Norm -> (B, N).
+    Decision (REFERENCE.md): the pseudo-code's MaxPool2d((1,1)) is a no-op and
+    Linear(128, 8) only fits 64 max + 64 mean features, as §4.1's text says; the
+    global pools also keep the output size independent of k.
+    """
+
+    def __init__(self, state_dim: int, N: int = 8, channels: int = 64):
+        super().__init__()
+        self.conv = nn.Conv2d(1, channels, kernel_size=(CONV_KERNEL, state_dim), stride=1)
+        self.compress = nn.Linear(2 * channels, N)
+
+    def feature_map(self, past: torch.Tensor) -> torch.Tensor:
+        """(B, k-1, d) -> (B, C, k-3): one feature per kernel position in time."""
+        return self.conv(past.unsqueeze(1)).squeeze(-1)
+
+    def forward(self, past: torch.Tensor) -> torch.Tensor:
+        h = self.feature_map(past)                                     # (B, C, k-3)
+        pooled = torch.cat([h.amax(-1), h.mean(-1)], dim=-1)           # (B, 2C)
+        return avg_l1_norm(F.elu(self.compress(pooled)))               # (B, N)
+
+
+class StateEncoder(nn.Module):
+    """f(s_{k,t}) = z^{s_{k,t}}  (Pseudocode 3, state encoder f), output (B, Z).
+
+    history = "cnn":    HA3C.  The past k-1 states go through the HistoryBranch;
+                        s_t stays uncompressed: Linear(d, 256) -> ELU.
+    history = "copy":   Copy-Aug (§5.2): s_t copied k-1 times replaces the past.
+    history = "none":   No-Aug: no history branch (this is also TD7's encoder).
+    history = "concat": the k states flattened, Linear(k*d, 256), no CNN.
+    Then Linear(256 [+N], 256) -> ELU -> Linear(256, Z) -> AvgL1Norm.
+    """
+
+    def __init__(self, state_dim: int, cfg: Config):
+        super().__init__()
+        self.mode, self.k = cfg.history, cfg.k
+        h = cfg.hidden_dim
+        uses_cnn = self.mode in ("cnn", "copy")
+        self.history = HistoryBranch(state_dim, cfg.N, cfg.conv_channels) if uses_cnn else None
+        current_in = cfg.k * state_dim if self.mode == "concat" else state_dim
+        self.current = nn.Linear(current_in, h)                        # L2 of Pseudocode 3
+        self.mix = nn.Linear(h + (cfg.N if uses_cnn else 0), h)        # L3
+        self.out = nn.Linear(h, cfg.zs_dim)                            # L4
+
+    def forward(self, window: torch.Tensor) -> torch.Tensor:
+        s_t = window[:, -1]                                            # (B, d)
+        if self.mode == "concat":
+            y = F.elu(self.current(window.flatten(1)))                 # (B, 256)
+        else:
+            y = F.elu(self.current(s_t))                               # (B, 256)
+        if self.history is not None:
+            if self.mode == "copy":
+                past = s_t.unsqueeze(1).expand(-1, self.k - 1, -1)     # (B, k-1, d): s_t, ..., s_t
+            else:
+                past = window[:, :-1]                                  # (B, k-1, d) = s_{k-1,t-1}
+            y = torch.cat([self.history(past), y], dim=-1)             # (B, N + 256)
+        return avg_l1_norm(self.out(F.elu(self.mix(y))))               # (B, Z)
+
+
+class StateActionEncoder(nn.Module):
+    """g(z^s, a) = z^{s,a}  (Pseudocode 3): [a, z^s] -> 256 -> 256 -> Z, ELU, no norm."""
+
+    def __init__(self, action_dim: int, cfg: Config):
+        super().__init__()
+        h, Z = cfg.hidden_dim, cfg.zs_dim
+        self.net = nn.Sequential(nn.Linear(action_dim + Z, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, Z))
+
+    def forward(self, zs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([action, zs], dim=-1))               # (B, Z)
+
+
+class Encoder(nn.Module):
+    """The pair (f, g) that eq. 1 trains together."""
+
+    def __init__(self, state_dim: int, action_dim: int, cfg: Config):
+        super().__init__()
+        self.f = StateEncoder(state_dim, cfg)
+        self.g = StateActionEncoder(action_dim, cfg)
+
+    def zs(self, window: torch.Tensor) -> torch.Tensor:
+        return self.f(window)
+
+    def zsa(self, zs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.g(zs, action)
+
+
+class Actor(nn.Module):
+    """mu(z^s, s_t) -> a in [-1, 1]^A  (Pseudocode 2).
+
+    x = AvgL1Norm(Linear(d, 256)(s_t)); [z^s, x] -> ReLU -> ReLU -> tanh.
+    With encoder=False (plain TD3): s_t -> 256 -> 256 -> A, ReLU, tanh.
+    """
+
+    def __init__(self, state_dim: int, action_dim: int, cfg: Config):
+        super().__init__()
+        h = cfg.hidden_dim
+        self.uses_z = cfg.encoder
+        self.l0 = nn.Linear(state_dim, h) if self.uses_z else None
+        first_in = cfg.zs_dim + h if self.uses_z else state_dim
+        self.net = nn.Sequential(nn.Linear(first_in, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, action_dim), nn.Tanh())
+
+    def forward(self, s_t: torch.Tensor, zs: torch.Tensor | None = None) -> torch.Tensor:
+        x = torch.cat([zs, avg_l1_norm(self.l0(s_t))], dim=-1) if self.uses_z else s_t
+        return self.net(x)                                             # (B, A)
+
+
+class Critic(nn.Module):
+    """Twin Q-heads (Pseudocode 1), both computed in one call; returns (B, 2).
+
+    x = AvgL1Norm(Linear(d + A, 256)([s_t, a])); [z^{s,a}, z^s, x] -> ELU -> ELU -> 1.
+    With encoder=False (plain TD3): [s_t, a] -> 256 -> 256 -> 1, ReLU.
+    """
+
+    def __init__(self, state_dim: int, action_dim: int, cfg: Config):
+        super().__init__()
+        h = cfg.hidden_dim
+        self.uses_z = cfg.encoder
+        self.heads = nn.ModuleList([self._head(state_dim, action_dim, cfg) for _ in range(2)])
+
+    def _head(self, state_dim, action_dim, cfg):
+        h = cfg.hidden_dim
+        if not cfg.encoder:
+            return nn.Sequential(nn.Linear(state_dim + action_dim, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 1))
+        head = nn.Module()
+        head.l0 = nn.Linear(state_dim + action_dim, h)
+        head.mlp = nn.Sequential(nn.Linear(2 * cfg.zs_dim + h, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, 1))
+        return head
+
+    def forward(self, s_t, action, zsa=None, zs=None) -> torch.Tensor:
+        sa = torch.cat([s_t, action], dim=-1)
+        qs = []
+        for head in self.heads:
+            if self.uses_z:
+                x = torch.cat([zsa, zs, avg_l1_norm(head.l0(sa))], dim=-1)
+                qs.append(head.mlp(x))
+            else:
+                qs.append(head(sa))
+        return torch.cat(qs, dim=-1)                                   # (B, 2)
