@@ -1,0 +1,175 @@
+"""The Fibonacci MDP (paper App. B) and the A-versus-B experiment (the paper's Table 3).
+
+MDP, exactly the paper's rules.  The i-order sequence is l_0 = 1, l_1 = 1, l_2 = 2,
+..., l_i.  The state is the current item l, starting at s_0 = l_1.  An action is a
+natural number.  If a = l' (the next item) the agent moves forward, s' = l', with
+reward 1; otherwise it stays, s' = l, with reward 0.  The episode terminates on
+reaching l_i, so the largest return of an i-order episode is i - 1.  Because a
+wrong action keeps the agent in place, an episode could last forever: the env
+truncates it after `max_steps` steps (default 2 * order), which leaves room for
+one wrong guess per item.
+
+Policies.  A sees the window (s_{t-1}, s_t), zero-padded at the episode start
+(as HA3C pads, `history.RollingWindow`); B sees s_t alone.  Both are linear maps
+without bias, a = round(w . x).  The true relations are l' = l + l_prev for A
+(weights (1, 1)) and l' = round(phi * l) for B (weight phi = 1.618...).
+
+Input scaling.  The items grow like phi^n, so raw inputs and weights of very
+different sizes make learning ill-conditioned.  Each input is divided by the
+current item s_t and the output multiplied back: w . (x / s_t) * s_t = w . x, so
+the scaling changes the numbers the learner sees (all O(1)) and not the function
+class.
+
+Learning from the reward alone: the cross-entropy method (CEM), a policy search
+that samples weight vectors from a Gaussian, plays one episode with each, and
+refits the Gaussian to the best-returning ones.  It reads nothing but the
+returns; it never sees the correct next item.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+
+MAX_ORDER = 75   # l_75 < 2^53: every item is exact in float64
+
+
+def fibonacci(order: int) -> list[int]:
+    """[l_0, ..., l_order] with l_0 = l_1 = 1."""
+    seq = [1, 1]
+    while len(seq) <= order:
+        seq.append(seq[-1] + seq[-2])
+    return seq[: order + 1]
+
+
+class FibonacciEnv(gym.Env):
+    """Observation: the current item, Box(1,).  Action: a natural number, Discrete(2^62)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, order: int = 10, max_steps: int | None = None):
+        if not 2 <= order <= MAX_ORDER:
+            raise ValueError(f"order={order} must lie in [2, {MAX_ORDER}] (larger items are not exact in float64)")
+        self.order = order
+        self.seq = fibonacci(order)
+        self.max_steps = 2 * order if max_steps is None else max_steps
+        if self.max_steps <= 0:
+            raise ValueError(f"max_steps={self.max_steps} must be > 0")
+        self.observation_space = gym.spaces.Box(0.0, np.inf, shape=(1,), dtype=np.float64)
+        self.action_space = gym.spaces.Discrete(2**62)
+        self.index = 1
+
+    def _obs(self):
+        return np.array([self.seq[self.index]], dtype=np.float64)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.index, self.steps = 1, 0          # s_0 = l_1
+        return self._obs(), {"index": self.index}
+
+    def step(self, action):
+        a = int(action)
+        self.steps += 1
+        correct = a == self.seq[self.index + 1]
+        if correct:
+            self.index += 1
+        terminated = self.index == self.order
+        truncated = not terminated and self.steps >= self.max_steps
+        return self._obs(), float(correct), terminated, truncated, {"index": self.index}
+
+
+def policy_inputs(prev: float, s_t: float, history: bool) -> tuple[np.ndarray, float]:
+    """Scaled input and scale: A gets (s_{t-1}, s_t) / s_t, B gets s_t / s_t."""
+    x = np.array([prev, s_t]) if history else np.array([s_t])
+    return x / s_t, s_t
+
+
+def play(env: FibonacciEnv, w: np.ndarray, history: bool) -> float:
+    """One episode with the linear policy a = round(s_t * w . x_scaled); returns the return.
+
+    The window (s_{t-1}, s_t) is kept as two numbers; s_{-1} = 0, the zero padding
+    HA3C uses at every episode start (`history.RollingWindow` does the same for
+    vector states)."""
+    obs, _ = env.reset()
+    prev, s_t = 0.0, float(obs[0])
+    total, done = 0.0, False
+    while not done:
+        x, scale = policy_inputs(prev, s_t, history)
+        a = max(0, round(scale * float(np.dot(w, x))))
+        obs, r, term, trunc, _ = env.step(a)
+        total += r
+        done = term or trunc
+        prev, s_t = s_t, float(obs[0])
+    return total
+
+
+@dataclass
+class CEMResult:
+    weights: np.ndarray
+    curve: list          # best return per iteration
+
+
+def train_cem(order: int, history: bool, seed: int, iterations: int = 60, population: int = 64,
+              elite: int = 8, init_std: float = 1.0) -> CEMResult:
+    """Cross-entropy method on the weights of policy A (history=True) or B (False)."""
+    rng = np.random.default_rng(seed)
+    dim = 2 if history else 1
+    mean, std = np.zeros(dim), np.full(dim, init_std)
+    env = FibonacciEnv(order)
+    curve = []
+    for _ in range(iterations):
+        ws = mean + std * rng.standard_normal((population, dim))
+        returns = np.array([play(env, w, history) for w in ws])
+        # Stable sort with random tie-breaking: many candidates may share the best return.
+        order_ = np.lexsort((rng.random(population), -returns))
+        elites = ws[order_[:elite]]
+        mean, std = elites.mean(0), elites.std(0) + 1e-12
+        curve.append(float(returns.max()))
+    return CEMResult(weights=mean, curve=curve)
+
+
+def generalisation_table(train_orders=(5, 10, 15), test_orders=(5, 10, 15, 20, 30, 40), seeds=range(5),
+                         **cem_kwargs) -> dict:
+    """The paper's Table 3: returns of A(i) and B(i) on j-order sequences.
+
+    Returns {"A": array (len(train), len(test), len(seeds)), "B": ..., "weights": {...}, ...}.
+    The best possible return on a j-order sequence is j - 1 (A, which starts with a
+    zero-padded s_{-1}, needs one extra step on the first item, within the time limit).
+    """
+    seeds = list(seeds)
+    out = {"train_orders": list(train_orders), "test_orders": list(test_orders), "seeds": seeds, "weights": {}}
+    for name, history in (("A", True), ("B", False)):
+        table = np.zeros((len(train_orders), len(test_orders), len(seeds)))
+        for i, tr in enumerate(train_orders):
+            for s, seed in enumerate(seeds):
+                w = train_cem(tr, history, seed=seed, **cem_kwargs).weights
+                out["weights"][(name, tr, seed)] = w
+                for j, te in enumerate(test_orders):
+                    table[i, j, s] = play(FibonacciEnv(te), w, history)
+        out[name] = table
+    return out
+
+
+def format_table(result: dict) -> str:
+    """Mean ± std over seeds, one row per policy and training order, one column per test order."""
+    tests = result["test_orders"]
+    head = "policy(train) | " + " | ".join(f"test {t} (max {t - 1})" for t in tests)
+    lines = [head, "-" * len(head)]
+    for name in ("A", "B"):
+        for i, tr in enumerate(result["train_orders"]):
+            cells = [f"{result[name][i, j].mean():5.1f} ± {result[name][i, j].std():4.1f}" for j in range(len(tests))]
+            lines.append(f"{name}({tr})".ljust(13) + " | " + " | ".join(cells))
+    return "\n".join(lines)
+
+
+def weight_error(result: dict) -> dict:
+    """Distance of the learned weights from the exact relation: |w - (1, 1)| for A, |w - phi| for B."""
+    phi = (1 + math.sqrt(5)) / 2
+    out = {}
+    for (name, tr, seed), w in result["weights"].items():
+        exact = np.array([1.0, 1.0]) if name == "A" else np.array([phi])
+        out.setdefault((name, tr), []).append(float(np.abs(w - exact).max()))
+    return out
