@@ -123,20 +123,18 @@ def prediction_error(net: nn.Module, data: dict, history: bool) -> float:
     return float(err.mean())
 
 
-def sample_efficiency(sizes=(100, 300, 1000, 3000), seeds=range(3), n_test: int = 2000, epochs: int = 1500) -> dict:
+def sample_efficiency(sizes=(100, 300, 1000, 3000), seeds=range(3), n_test: int = 2000, epochs: int = 800) -> dict:
     """Held-out prediction error against the number of training transitions.
 
     Returns {"sizes", "seeds", "no_history": (len(sizes), len(seeds)), "history": ...,
-    and the same two restricted to t >= 1 ("..._t1")}."""
+    mean |a_t - v_{t+1}| on held-out transitions}."""
     test = collect(n_test, seed=10_000)
     out = {"sizes": list(sizes), "seeds": list(seeds)}
     for name, history in (("no_history", False), ("history", True)):
-        all_t = np.zeros((len(sizes), len(out["seeds"])))
-        t1 = np.zeros_like(all_t)
+        err = np.zeros((len(sizes), len(out["seeds"])))
         for i, n in enumerate(sizes):
             for j, seed in enumerate(out["seeds"]):
                 net = train_predictor(collect(n, seed=seed), history, seed=seed, epochs=epochs)
-                all_t[i, j] = prediction_error(net, test, history)
-                t1[i, j] = prediction_error(net, test, history, t_min=1)
-        out[name], out[name + "_t1"] = all_t, t1
+                err[i, j] = prediction_error(net, test, history)
+        out[name] = err
     return out

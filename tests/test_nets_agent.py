@@ -1,0 +1,158 @@
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from ha3c_teach import HA3C, make_config
+from ha3c_teach.agent import lap_huber
+from ha3c_teach.config import Config
+from ha3c_teach.nets import Actor, Critic, Encoder, HistoryBranch, StateEncoder
+from ha3c_teach.replay import KOrderReplay
+
+SMALL_NETS = dict(hidden_dim=32, zs_dim=16, conv_channels=8)
+
+
+@pytest.mark.parametrize("d,A,k", [(3, 1, 4), (11, 3, 6), (17, 6, 12), (5, 2, 24)])
+@pytest.mark.parametrize("history", ["cnn", "copy", "concat", "none"])
+def test_network_shapes(d, A, k, history):
+    cfg = Config(history=history, k=k)
+    B = 7
+    window = torch.randn(B, cfg.window, d)
+    enc = Encoder(d, A, cfg)
+    zs = enc.zs(window)
+    assert zs.shape == (B, cfg.zs_dim)
+    assert torch.allclose(zs.abs().mean(-1), torch.ones(B), atol=1e-5)          # AvgL1Norm output
+    a = torch.rand(B, A) * 2 - 1
+    zsa = enc.zsa(zs, a)
+    assert zsa.shape == (B, cfg.zs_dim)
+    act = Actor(d, A, cfg)(window[:, -1], zs)
+    assert act.shape == (B, A) and act.abs().max() <= 1
+    assert Critic(d, A, cfg)(window[:, -1], a, zsa, zs).shape == (B, 2)
+
+
+@pytest.mark.parametrize("k", [4, 6, 12, 24])
+def test_history_branch_output_is_independent_of_k(k):
+    branch = HistoryBranch(state_dim=11, N=8)
+    past = torch.randn(5, k - 1, 11)
+    assert branch.feature_map(past).shape == (5, 64, k - 3)
+    assert branch(past).shape == (5, 8)
+
+
+def _past_sensitivity(history):
+    torch.manual_seed(0)
+    cfg = Config(history=history, k=6, **SMALL_NETS)
+    f = StateEncoder(4, cfg)
+    w = torch.randn(3, 6, 4)
+    w2 = w.clone()
+    w2[:, :-1] = torch.randn(3, 5, 4)                 # change the past, keep s_t
+    return (f(w) - f(w2)).abs().max().item()
+
+
+def test_variants_differ_where_they_should():
+    assert _past_sensitivity("copy") == 0.0           # Copy-Aug ignores the past
+    assert _past_sensitivity("cnn") > 1e-4            # HA3C reads it
+    assert _past_sensitivity("concat") > 1e-4         # raw concatenation reads it
+    assert Config(history="none").window == 1         # No-Aug never sees it
+
+
+def test_small_k_is_rejected_for_the_cnn():
+    with pytest.raises(ValueError, match="k >= 4"):
+        Config(history="cnn", k=3)
+    Config(history="concat", k=2)                     # fine without the CNN
+
+
+def test_presets_are_configurations():
+    assert make_config("ha3c").batch_size == 512 and make_config("ha3c").k == 6
+    assert make_config("ha3c", env_id="Hopper-v4").gamma == 0.992
+    assert make_config("td7").batch_size == 256 and make_config("td7").alpha == 0.4
+    td3 = make_config("td3")
+    assert not (td3.encoder or td3.lap or td3.checkpoints)
+    with pytest.raises(ValueError, match="unknown preset"):
+        make_config("sac")
+
+
+def test_lap_huber():
+    td = torch.tensor([[0.5, 2.0]])
+    assert lap_huber(td, 1.1).item() == pytest.approx(0.5 * 0.25 + 1.1 * 2.0)
+
+
+def _agent_and_replay(preset="ha3c", **kw):
+    cfg = make_config(preset, batch_size=16, **SMALL_NETS, **kw)
+    agent = HA3C(4, 2, cfg, seed=0)
+    rb = KOrderReplay(4, 2, cfg.window, capacity=500, lap=cfg.lap, seed=0)
+    rng = np.random.default_rng(0)
+    for t in range(300):
+        rb.add(rng.normal(size=4), rng.uniform(-1, 1, 2), rng.normal(), rng.normal(size=4), t % 50 == 49, False)
+    return agent, rb
+
+
+def test_priority_formula_matches_lap():
+    agent, rb = _agent_and_replay()
+    batch = rb.sample(16)
+    twin = copy.deepcopy(agent)
+    gen_state = agent.generator.get_state()
+    info = agent.update(batch)
+    twin.generator.set_state(gen_state)
+    twin.encoder_loss(batch[0], batch[1], batch[3])   # (no RNG used)
+    target = twin.td_target(batch[2], batch[3], batch[4])
+    _, td, _ = twin.critic_loss(batch[0], batch[1], target)
+    expected = td.max(1)[0].clamp(min=agent.cfg.min_priority).pow(agent.cfg.alpha)
+    torch.testing.assert_close(info["priority"], expected)
+
+
+def test_value_clipping_bounds():
+    agent, rb = _agent_and_replay()
+    agent.q_min, agent.q_max = -0.3, 0.2
+    w, a, r, w2, nd = rb.sample(16)
+    target = agent.td_target(torch.zeros_like(r), w2, torch.ones_like(nd))
+    assert target.min() >= -0.3 * agent.cfg.gamma - 1e-6 and target.max() <= 0.2 * agent.cfg.gamma + 1e-6
+    assert agent.running_max == pytest.approx(float(target.max()))
+
+
+def test_target_updates_every_250_steps_and_actor_every_t_pol(monkeypatch):
+    agent, rb = _agent_and_replay()
+    calls = []
+    original = agent.update_targets
+    monkeypatch.setattr(agent, "update_targets", lambda: (calls.append(agent.training_steps), original()))
+    resets = []
+    monkeypatch.setattr(rb, "reset_max_priority", lambda: resets.append(agent.training_steps))
+    actor_steps = []
+    for _ in range(760):
+        before = [p.clone() for p in agent.actor.parameters()]
+        info = agent.train_step(rb)
+        changed = any(not torch.equal(b, p) for b, p in zip(before, agent.actor.parameters()))
+        assert changed == info["actor_updated"]
+        if changed:
+            actor_steps.append(agent.training_steps)
+    assert calls == [250, 500, 750] and resets == calls
+    assert actor_steps == list(range(3, 761, 3))
+
+
+def test_target_update_copies_in_td7_order():
+    agent, rb = _agent_and_replay()
+    for _ in range(249):
+        agent.train_step(rb)
+    fixed_before = copy.deepcopy(agent.fixed_encoder.state_dict())
+    agent.train_step(rb)                              # step 250: the refresh
+    for key, value in agent.fixed_encoder_target.state_dict().items():
+        torch.testing.assert_close(value, fixed_before[key])            # sigma^T <- old sigma^F
+    for key, value in agent.fixed_encoder.state_dict().items():
+        torch.testing.assert_close(value, agent.encoder.state_dict()[key])  # sigma^F <- sigma
+
+
+def test_td3_preset_runs_without_encoder():
+    agent, rb = _agent_and_replay("td3")
+    info = agent.train_step(rb)
+    assert agent.encoder is None and "encoder_loss" not in info
+    assert agent.act(np.zeros((1, 4))).shape == (2,)
+
+
+def test_act_uses_window_for_ha3c_only():
+    agent, _ = _agent_and_replay()
+    w = np.random.default_rng(0).normal(size=(6, 4))
+    w2 = w.copy()
+    w2[:-1] += 1.0
+    assert not np.allclose(agent.act(w), agent.act(w2))
+    agent, _ = _agent_and_replay("copy_aug")
+    np.testing.assert_allclose(agent.act(w), agent.act(w2))

@@ -1,0 +1,101 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import ha3c_teach  # noqa: F401  (registers the toy envs)
+from ha3c_teach.toys import fibonacci as fib
+from ha3c_teach.toys import newton, polynomial
+
+
+@pytest.mark.parametrize("env_id", ["ha3c_teach/Fibonacci-v0", "ha3c_teach/Polynomial-v0", "ha3c_teach/Newton-v0"])
+def test_env_checker_passes(env_id):
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_fibonacci_items():
+    assert fib.fibonacci(6) == [1, 1, 2, 3, 5, 8, 13]
+
+
+def test_fibonacci_rules_edge_by_edge():
+    env = gym.make("ha3c_teach/Fibonacci-v0", order=4).unwrapped   # 1, 1, 2, 3, 5
+    obs, _ = env.reset(seed=0)
+    assert obs[0] == 1.0                                  # s_0 = l_1
+    obs, r, term, trunc, _ = env.step(3)                 # wrong: stays at l_1 with reward 0
+    assert (obs[0], r, term, trunc) == (1.0, 0.0, False, False)
+    obs, r, term, trunc, _ = env.step(2)                 # right: l_2
+    assert (obs[0], r, term) == (2.0, 1.0, False)
+    env.step(3)
+    obs, r, term, trunc, _ = env.step(5)                 # reaches l_4, the end of the sequence
+    assert (obs[0], r, term, trunc) == (5.0, 1.0, True, False)
+
+
+def test_fibonacci_time_limit_truncates():
+    env = fib.FibonacciEnv(order=5, max_steps=3)
+    env.reset(seed=0)
+    outs = [env.step(0) for _ in range(3)]
+    assert [o[3] for o in outs] == [False, False, True] and not any(o[2] for o in outs)
+
+
+def test_fibonacci_rejects_orders_that_are_not_exact():
+    with pytest.raises(ValueError, match="order"):
+        fib.FibonacciEnv(order=200)
+
+
+def test_exact_policies_earn_everything():
+    phi = (1 + 5 ** 0.5) / 2
+    env = fib.FibonacciEnv(order=40, max_steps=100)
+    assert fib.play(env, np.array([1.0, 1.0]), history=True) == 39   # A's exact rule, any length
+    assert fib.play(env, np.array([phi]), history=False) == 39       # B's exact rule
+    assert fib.play(env, np.array([1.6]), history=False) < 10        # B slightly off fails early
+
+
+def test_seeding_is_reproducible():
+    a = gym.make("ha3c_teach/Newton-v0")
+    b = gym.make("ha3c_teach/Newton-v0")
+    np.testing.assert_array_equal(a.reset(seed=3)[0], b.reset(seed=3)[0])
+    assert not np.array_equal(a.reset(seed=3)[0], a.reset(seed=4)[0])
+    p = gym.make("ha3c_teach/Polynomial-v0")
+    np.testing.assert_array_equal(p.reset(seed=1)[0], p.reset(seed=1)[0])
+
+
+def test_polynomial_transition_and_reward():
+    env = polynomial.PolynomialEnv()
+    s, _ = env.reset(seed=0)
+    b = s[0]
+    assert s[1] == pytest.approx(b**4)
+    target = b + b**2 + b**4
+    s2, r, *_ = env.step([target])
+    assert r == pytest.approx(0.0, abs=1e-12)           # eq. 6 at the right action
+    np.testing.assert_allclose(s2, s * s)                # eq. 7
+    _, r, *_ = env.step([0.0])
+    assert r == pytest.approx(-(b**2 + b**4 + b**8))
+
+
+def test_polynomial_closed_form_and_linear_limit():
+    data = polynomial.collect(100, seed=0)
+    assert polynomial.closed_form_error(data) < 1e-12           # w0 = [1, 1], w1 = [0, 1], b = 0
+    assert polynomial.least_squares(data, history=False)["rmse"] > 1e-3
+    assert polynomial.least_squares(data, history=True)["rmse"] < 1e-10
+
+
+def test_polynomial_gradient_descent_finds_the_closed_form():
+    fit = polynomial.fit_gd(polynomial.collect(50, seed=1), history=True)
+    np.testing.assert_allclose(fit["w"], [1, 1, 0, 1], atol=1e-6)
+
+
+def test_newton_history_is_a_linear_prompt():
+    d = newton.collect(50, seed=0)
+    np.testing.assert_allclose(d["v_next"], 2 * d["s"][:, 1:3] - d["s_prev"][:, 1:3], atol=1e-9)
+
+
+def test_runners_are_deterministic():
+    a = fib.train_cem(6, history=True, seed=3, iterations=5)
+    b = fib.train_cem(6, history=True, seed=3, iterations=5)
+    np.testing.assert_array_equal(a.weights, b.weights)
+    r1 = newton.sample_efficiency(sizes=(50,), seeds=[0], n_test=100, epochs=20)
+    r2 = newton.sample_efficiency(sizes=(50,), seeds=[0], n_test=100, epochs=20)
+    np.testing.assert_array_equal(r1["history"], r2["history"])
+    np.testing.assert_array_equal(polynomial.fit_gd(polynomial.collect(10, 2), False)["w"],
+                                  polynomial.fit_gd(polynomial.collect(10, 2), False)["w"])
