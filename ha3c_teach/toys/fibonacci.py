@@ -173,3 +173,10 @@ def weight_error(result: dict) -> dict:
         exact = np.array([1.0, 1.0]) if name == "A" else np.array([phi])
         out.setdefault((name, tr), []).append(float(np.abs(w - exact).max()))
     return out
+
+
+def return_map(order: int, w1: np.ndarray, w2: np.ndarray) -> np.ndarray:
+    """Return of policy A with weights (w1[j], w2[i]) on an order-i sequence, shape (len(w2), len(w1)):
+    the region where A earns everything is the set of weights that fit the sequence."""
+    env = FibonacciEnv(order)
+    return np.array([[play(env, np.array([a, b]), True) for a in w1] for b in w2])

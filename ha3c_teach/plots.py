@@ -1,0 +1,107 @@
+"""Learning curves from run folders, with confidence intervals and the paper's numbers.
+
+Reads only what `train` writes (results.py); never trains.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .results import find_runs
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+PAPER_RESULTS = DATA_DIR / "paper_results.json"
+COLORS = {"ha3c": "tab:red", "no_aug": "tab:blue", "copy_aug": "tab:purple", "concat_aug": "tab:brown",
+          "td7": "tab:green", "td3": "tab:gray"}
+PAPER_NAMES = {"ha3c": "HA3C", "td7": "TD7", "td3": "TD3"}
+
+
+def figure_dir() -> Path:
+    """Where notebooks save figures: $HA3C_FIGURES, else ./figures."""
+    d = Path(os.environ.get("HA3C_FIGURES", "figures"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def group_runs(runs: list[dict], env_id: str | None = None) -> dict:
+    """{preset: {"steps": (E,), "returns": (seeds, E), "seeds": [...], "info": [...]}},
+    keeping the evaluation steps that every seed of a preset reached."""
+    groups: dict = {}
+    for run in runs:
+        info = run["info"]
+        if env_id is not None and info["env_id"] != env_id:
+            continue
+        groups.setdefault(info["preset"], []).append(run)
+    out = {}
+    for preset, rs in groups.items():
+        n = min(len(r["evaluations"]["step"]) for r in rs)
+        out[preset] = {"steps": np.asarray(rs[0]["evaluations"]["step"][:n]),
+                       "returns": np.asarray([r["evaluations"]["return_mean"][:n] for r in rs]),
+                       "seeds": [r["info"]["seed"] for r in rs], "info": [r["info"] for r in rs]}
+    return out
+
+
+def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over axis 0 and the half-width of its Student-t confidence interval."""
+    from scipy import stats
+    n = x.shape[0]
+    mean = x.mean(0)
+    if n < 2:
+        return mean, np.zeros_like(mean)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * x.std(0, ddof=1) / np.sqrt(n)
+    return mean, half
+
+
+def paper_numbers(env: str, step: str = "300K", table: str = "1") -> dict:
+    """{algorithm: (mean, std)} from the paper's table for one env ("Hopper", ...)."""
+    d = json.loads(PAPER_RESULTS.read_text())
+    t = next(t for t in d["tables"] if t["table"] == table)
+    return {r["algorithm"]: (r["mean"], r["std"]) for r in t["rows"] if r["env"] == env and r["step"] == step}
+
+
+def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_env: str | None = None,
+                         level: float = 0.95):
+    """Mean evaluation return per preset with a `level` CI band; the paper's 300K
+    numbers (Table 1) as dashed marks at the right edge, where the env matches."""
+    import matplotlib.pyplot as plt
+    ax = ax or plt.subplots(figsize=(7, 4))[1]
+    for preset, g in sorted(groups.items()):
+        mean, half = mean_ci(g["returns"], level)
+        c = COLORS.get(preset)
+        ax.plot(g["steps"], mean, color=c, label=f"{preset} (n={len(g['seeds'])} seeds)")
+        ax.fill_between(g["steps"], mean - half, mean + half, color=c, alpha=0.2)
+    if paper_env:
+        ref = paper_numbers(paper_env)
+        for preset in groups:
+            if PAPER_NAMES.get(preset) in ref:
+                m, _ = ref[PAPER_NAMES[preset]]
+                ax.axhline(m, color=COLORS.get(preset), ls="--", lw=1)
+                ax.annotate(f"paper {PAPER_NAMES[preset]} @300K: {m:.0f}", (1.0, m), xycoords=("axes fraction", "data"),
+                            ha="right", va="bottom", fontsize=8, color=COLORS.get(preset))
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return")
+    ax.set_title(title or "learning curves")
+    ax.legend(fontsize=8, loc="upper left")
+    return ax
+
+
+def plot_runs_to_file(paths, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    runs = [r for p in paths for r in find_runs(p)]
+    if not runs:
+        raise FileNotFoundError(f"no run folders (run.json + evaluations.csv) under {', '.join(map(str, paths))}")
+    envs = sorted({r["info"]["env_id"] for r in runs})
+    fig, axes = plt.subplots(1, len(envs), figsize=(7 * len(envs), 4), squeeze=False)
+    for ax, env in zip(axes[0], envs):
+        groups = group_runs(runs, env)
+        steps = max(int(g["steps"][-1]) for g in groups.values())
+        plot_learning_curves(groups, ax, title=f"{env}, {steps // 1000}K steps (95% CI over seeds)",
+                             paper_env=env.split("-")[0])
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
