@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from dataclasses import MISSING, fields
 from pathlib import Path
@@ -75,7 +76,8 @@ def cmd_train(args) -> int:
     trainer = Trainer(args.env, cfg, steps=args.steps, seed=args.seed, out=args.out, device=args.device,
                       progress=not args.no_progress, preset=args.algo,
                       budget=budget_label(args, cfg),
-                      save_states=args.save_states)
+                      save_states=args.save_states,
+                      command="python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
     rows = trainer.run()
     last = rows[-1] if rows else None
     msg = f"done: {args.steps} steps, {trainer.agent.training_steps} updates, {trainer.wall_s:.0f} s"

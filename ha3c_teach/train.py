@@ -51,6 +51,7 @@ class Trainer:
     preset: str = "custom"
     budget: str = "paper"
     save_states: int = 5000
+    command: str | None = None
     evaluations: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -172,7 +173,7 @@ class Trainer:
         return {
             "preset": self.preset, "env_id": self.env_id, "env_version": env_version(self.env),
             "env_max_episode_steps": spec.max_episode_steps if spec else None,
-            "seed": self.seed, "steps": self.steps, "steps_done": self.t, "finished": final,
+            "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t, "finished": final,
             "budget": self.budget, "config": self.cfg.to_dict(),
             "device": str(self.device), "torch_threads": torch.get_num_threads(),
             "packages": results.package_versions(), "git_commit": results.git_commit(),
