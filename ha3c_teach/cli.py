@@ -45,6 +45,14 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
     _add_config_options(t)
 
+    b = sub.add_parser("bench", help="measure update rates, FLOP use, replay memory and acting cost")
+    b.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    b.add_argument("--repeats", type=int, default=10, help="timed repeats per measurement (min and median reported)")
+    b.add_argument("--device", default=None, help="cpu, cuda, ... (default: CUDA when present)")
+    b.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    b.add_argument("--presets", default="ha3c,no_aug,td7,td3", help="comma-separated presets")
+    b.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+
     pl = sub.add_parser("plot", help="plot learning curves of run folders against the paper's numbers")
     pl.add_argument("runs", type=Path, nargs="+", help="run folders or folders holding them")
     pl.add_argument("--out", type=Path, default=Path("learning_curves.png"))
@@ -89,6 +97,17 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    import json
+    import torch
+    from . import bench
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")))
+    print(json.dumps(res, indent=1) if args.json else bench.format_table(res))
+    return 0
+
+
 def cmd_plot(args) -> int:
     from .plots import plot_runs_to_file
     plot_runs_to_file(args.runs, args.out)
@@ -100,7 +119,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"train": cmd_train, "plot": cmd_plot}[args.command](args)
+        return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench}[args.command](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -1,0 +1,129 @@
+"""The benchmark: `python -m ha3c_teach bench [--json]`.
+
+Measures, in one run and on one device: the fp32 matmul peak; updates per
+second, GFLOP per update (counted by torch's FlopCounterMode) and the fraction of
+the peak for presets at two batch sizes; replay bytes per stored transition for
+several k; the time per env step spent outside the env (acting with a window plus
+storage); and the time to sample a batch of k-order windows as a share of one
+update.  Timings report the minimum and the median over repeats.  It prints; it
+asserts nothing.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from .agent import HA3C
+from .config import make_config
+from .history import RollingWindow
+from .replay import KOrderReplay
+
+DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
+
+
+def _sync(device):
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+
+
+def _time(fn, repeats: int, device) -> tuple[float, float]:
+    """(min, median) seconds of fn() over repeats, after one warm-up call."""
+    fn()
+    _sync(device)
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        _sync(device)
+        ts.append(time.perf_counter() - t)
+    return min(ts), statistics.median(ts)
+
+
+def matmul_peak(device, sizes=(512, 1024, 2048), repeats: int = 5) -> float:
+    """Best fp32 GFLOP/s of square matmuls (2 n^3 flops each)."""
+    best = 0.0
+    for n in sizes:
+        a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
+        t_min, _ = _time(lambda: a @ b, repeats, device)
+        best = max(best, 2 * n**3 / t_min / 1e9)
+    return best
+
+
+def filled_replay(state_dim, action_dim, k, n, device, lap=True) -> KOrderReplay:
+    rb = KOrderReplay(state_dim, action_dim, k, capacity=n + n // 10 + 10, lap=lap, device=device)
+    rng = np.random.default_rng(0)
+    for t in range(n):
+        rb.add(rng.normal(size=state_dim), rng.uniform(-1, 1, action_dim), 1.0, rng.normal(size=state_dim), False, t % 500 == 499)
+    return rb
+
+
+def update_rate(preset: str, batch: int, device, repeats: int) -> dict:
+    from torch.utils.flop_counter import FlopCounterMode
+    d, A = DIMS["Hopper"]
+    cfg = make_config(preset, env_id="Hopper-v4", batch_size=batch)
+    agent = HA3C(d, A, cfg, device=device)
+    rb = filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap)
+    per = cfg.policy_freq                          # average over one actor period: t_pol steps, one actor update
+    with FlopCounterMode(display=False) as fc:
+        for _ in range(per):
+            agent.train_step(rb)
+    gflop = fc.get_total_flops() / per / 1e9
+    t_min, t_med = _time(lambda: [agent.train_step(rb) for _ in range(per)], repeats, device)
+    return {"preset": preset, "batch": batch, "updates_per_s": round(per / t_med, 2),
+            "updates_per_s_best": round(per / t_min, 2), "gflop_per_update": round(gflop, 3),
+            "_agent": agent, "_rb": rb}
+
+
+def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512)) -> dict:
+    dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    out = {"device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"cpu ({torch.get_num_threads()} threads)",
+           "torch": torch.__version__, "threads": torch.get_num_threads()}
+    peak = matmul_peak(dev)
+    out["peak_gflops"] = round(peak, 1)
+    updates, ha3c512 = [], None
+    for preset in presets:
+        for batch in batches:
+            r = update_rate(preset, batch, dev, repeats)
+            agent, rb = r.pop("_agent"), r.pop("_rb")
+            r["peak_fraction"] = round(r["gflop_per_update"] * r["updates_per_s"] / peak, 3)
+            updates.append(r)
+            if preset == presets[0] and batch == max(batches):     # used for the sampling and acting costs
+                ha3c512 = (agent, rb, batch, r)
+    out["updates"] = updates
+    out["replay_bytes_per_transition"] = [
+        {"env": env, "k": k, "bytes": round(KOrderReplay(*DIMS[env], k, capacity=10_000).bytes_per_transition(), 1)}
+        for env in DIMS for k in (1, 6, 24)]
+    agent, rb, batch, r = ha3c512
+    s_min, s_med = _time(lambda: rb.sample(batch), repeats * 5, dev)
+    out["sample_ms"] = round(s_med * 1e3, 3)
+    out["sample_share_of_update"] = round(s_med * r["updates_per_s"], 3)
+    d, A = DIMS["Hopper"]
+    win = RollingWindow(agent.cfg.window, d, device=dev)
+    obs = np.random.default_rng(0).normal(size=d).astype(np.float32)
+    w = win.reset(obs)
+
+    def one_step():
+        a = agent.act(win.current(), explore=True)
+        rb.add(obs, a, 1.0, obs, False, False)
+        win.push(obs)
+
+    a_min, a_med = _time(lambda: [one_step() for _ in range(50)], repeats, dev)
+    out["act_ms_per_step"] = round(a_med / 50 * 1e3, 3)
+    out["act_ms_per_step_best"] = round(a_min / 50 * 1e3, 3)
+    return out
+
+
+def format_table(res: dict) -> str:
+    lines = [f"device: {res['device']} | torch {res['torch']} | threads {res['threads']} | fp32 matmul peak {res['peak_gflops']:.1f} GFLOP/s",
+             "", f"{'preset':8s} {'batch':>5s} {'updates/s (median)':>19s} {'best':>7s} {'GFLOP/update':>13s} {'of peak':>8s}"]
+    for u in res["updates"]:
+        lines.append(f"{u['preset']:8s} {u['batch']:5d} {u['updates_per_s']:19.1f} {u['updates_per_s_best']:7.1f} "
+                     f"{u['gflop_per_update']:13.3f} {u['peak_fraction']:8.1%}")
+    lines += ["", "replay bytes per stored transition: " + ", ".join(
+        f"{r['env']} k={r['k']}: {r['bytes']:.0f}" for r in res["replay_bytes_per_transition"])]
+    lines.append(f"act + store per env step: {res['act_ms_per_step']:.3f} ms (median), {res['act_ms_per_step_best']:.3f} ms (best)")
+    lines.append(f"sample one {res['updates'][0]['preset']} batch: {res['sample_ms']:.3f} ms = {res['sample_share_of_update']:.1%} of one update")
+    return "\n".join(lines)
