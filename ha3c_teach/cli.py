@@ -30,10 +30,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", help="train an agent on a Gymnasium env and write a run folder",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    t.add_argument("--algo", default="ha3c", help=f"preset: {', '.join(PRESETS)}")
-    t.add_argument("--env", default="Hopper-v4", help="Gymnasium env id with bounded Box actions")
-    t.add_argument("--steps", type=int, default=300_000, help="total environment steps of the run")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--algo", default=None, help=f"preset: {', '.join(PRESETS)} (default ha3c)")
+    t.add_argument("--env", default=None, help="Gymnasium env id with bounded Box actions (default Hopper-v4)")
+    t.add_argument("--steps", type=int, default=None, help="total environment steps of the run (default 300000); "
+                   "with --resume, a larger total extends the run")
+    t.add_argument("--seed", type=int, default=None, help="(default 0)")
+    t.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run saved in DIR")
+    t.add_argument("--save-every", type=int, default=10_000,
+                   help="env steps between resumable states (DIR/state.pt); a state is also saved on Ctrl-C / SIGTERM")
     t.add_argument("--out", type=Path, default=None, help="run folder (evaluations.csv, run.json, model.pt)")
     t.add_argument("--device", default="auto", help="auto (CUDA when present, else CPU), cpu, cuda, cuda:1, ...")
     t.add_argument("--small", action="store_true",
@@ -74,25 +78,45 @@ def budget_label(args, cfg: Config) -> str:
 
 def cmd_train(args) -> int:
     import torch
-    from .train import Trainer
+    from .train import Trainer, load_state
     if args.threads:
         torch.set_num_threads(args.threads)
     overrides = {f.name: getattr(args, f.name) for f in fields(Config)}
-    cfg = make_config(args.algo, env_id=args.env, small=args.small, **overrides)
-    if args.out is not None and (args.out / "run.json").exists():
-        raise FileExistsError(f"{args.out} already holds a run; choose another --out or delete it")
-    trainer = Trainer(args.env, cfg, steps=args.steps, seed=args.seed, out=args.out, device=args.device,
-                      progress=not args.no_progress, preset=args.algo,
-                      budget=budget_label(args, cfg),
-                      save_states=args.save_states,
-                      command="python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:]))
+    command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    common = dict(progress=not args.no_progress, save_states=args.save_states, save_every=args.save_every,
+                  handle_signals=True, device=args.device)
+    if args.resume is not None:
+        saved = load_state(args.resume / "state.pt")
+        given = {"env": (args.env, saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
+        given.update({k: (v, saved["config"][k]) for k, v in overrides.items() if v is not None})
+        clash = [f"--{k.replace('_', '-')} {v} (saved: {w})" for k, (v, w) in given.items() if v is not None and v != w]
+        if clash or args.small:
+            raise ValueError(f"--resume {args.resume} was started with another configuration: {', '.join(clash) or '--small'}; "
+                             "drop these options or start a new run")
+        trainer = Trainer.resume(args.resume, steps=args.steps, **common)
+        trainer.command = (saved.get("command") or "") + f"  [resumed: {command}]"
+        out = args.resume
+    else:
+        env, algo = args.env or "Hopper-v4", args.algo or "ha3c"
+        args.algo, args.env = algo, env
+        steps = 300_000 if args.steps is None else args.steps
+        args.steps = steps
+        cfg = make_config(algo, env_id=env, small=args.small, **overrides)
+        out = args.out
+        if out is not None and ((out / "run.json").exists() or (out / "state.pt").exists()):
+            raise FileExistsError(f"{out} already holds a run; continue it with --resume {out}, or choose another --out")
+        trainer = Trainer(env, cfg, steps=steps, seed=args.seed or 0, out=out, preset=algo,
+                          budget=budget_label(args, cfg), command=command, **common)
     rows = trainer.run()
     last = rows[-1] if rows else None
-    msg = f"done: {args.steps} steps, {trainer.agent.training_steps} updates, {trainer.wall_s:.0f} s"
+    if trainer.stopped:
+        print(f"stopped at step {trainer.t}; continue with: python -m ha3c_teach train --resume {out}")
+        return 130
+    msg = f"done: {trainer.steps} steps, {trainer.agent.training_steps} updates, {trainer.wall_s:.0f} s"
     if last:
         msg += f", last evaluation {last['return_mean']:.1f} ± {last['return_std']:.1f}"
-    if args.out:
-        msg += f"; results in {args.out}"
+    if out:
+        msg += f"; results in {out}"
     print(msg)
     return 0
 

@@ -24,7 +24,7 @@ from . import results
 from .agent import HA3C
 from .checkpoint import CheckpointTracker
 from .config import Config
-from .envs import ActionScaler, env_version, make_env
+from .envs import ActionScaler, env_version, get_env_state, make_env, set_env_state
 from .history import RollingWindow
 from .replay import KOrderReplay
 
@@ -37,6 +37,23 @@ def pick_device(device: str | None = None) -> torch.device:
 
 class NonFiniteLoss(RuntimeError):
     pass
+
+
+STATE_FORMAT = "ha3c_teach.state/1"
+
+
+def load_state(path: Path) -> dict:
+    """Load a resumable state with weights_only=True (no code in the file can run)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no resumable state at {path}: was the run started with --out?")
+    try:
+        d = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - truncated, corrupt or foreign
+        raise ValueError(f"{path} is truncated, corrupt or not a ha3c_teach state ({type(e).__name__})") from None
+    if not isinstance(d, dict) or d.get("format") != STATE_FORMAT:
+        raise ValueError(f"{path} is not a ha3c_teach state (no {STATE_FORMAT!r} marker)")
+    return d
 
 
 @dataclass
@@ -52,6 +69,8 @@ class Trainer:
     budget: str = "paper"
     save_states: int = 5000
     command: str | None = None
+    save_every: int = 10_000
+    handle_signals: bool = False
     evaluations: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -64,7 +83,7 @@ class Trainer:
         d = self.env.observation_space.shape[0]
         A = self.env.action_space.shape[0]
         self.agent = HA3C(d, A, self.cfg, device=self.device, seed=self.seed)
-        self.replay = KOrderReplay(d, A, self.cfg.window, capacity=min(self.cfg.buffer_size, self.steps * 2 + 10),
+        self.replay = KOrderReplay(d, A, self.cfg.window, capacity=self.cfg.buffer_size,
                                    lap=self.cfg.lap, device=self.device, seed=self.seed)
         self.window = RollingWindow(self.cfg.window, d, device=self.device)
         self.eval_window = RollingWindow(self.cfg.window, d, device=self.device)
@@ -74,6 +93,11 @@ class Trainer:
         self.allow_train = False
         self.wall_s = 0.0
         self.best_return = -math.inf
+        self.pending_updates, self.eval_due = 0, False
+        self.obs = None
+        self.ep_return, self.ep_steps, self.last_return = 0.0, 0, float("nan")
+        self._stop_requested, self.stopped, self._last_save = False, None, 0
+        self._t0 = time.perf_counter()
 
     # ------------------------------------------------------------ evaluation
     def evaluate(self) -> dict:
@@ -100,72 +124,184 @@ class Trainer:
         return row
 
     # -------------------------------------------------------------- training
-    def _train(self, n: int) -> None:
-        for _ in range(n):
-            self.tracker.before_training_step(self.agent.training_steps)
-            info = self.agent.train_step(self.replay)
-            if not math.isfinite(info["critic_loss"]) or not math.isfinite(info.get("encoder_loss", 0.0)):
-                raise NonFiniteLoss(f"non-finite loss at training step {self.agent.training_steps}: "
-                                    f"critic {info['critic_loss']}, encoder {info.get('encoder_loss')}; "
-                                    "try a smaller learning rate")
+    def _update_once(self) -> None:
+        self.tracker.before_training_step(self.agent.training_steps)
+        info = self.agent.train_step(self.replay)
+        if not math.isfinite(info["critic_loss"]) or not math.isfinite(info.get("encoder_loss", 0.0)):
+            raise NonFiniteLoss(f"non-finite loss at training step {self.agent.training_steps} "
+                                f"(critic {info['critic_loss']}, encoder {info.get('encoder_loss')}); the last good "
+                                "state is kept; try smaller learning rates")
+
+    def request_stop(self, *_) -> None:
+        """Ask the loop to save a resumable state at the next safe point and return
+        (the SIGINT / SIGTERM handler).  A second request stops at once."""
+        if self._stop_requested:
+            raise KeyboardInterrupt
+        self._stop_requested = True
+
+    def _start_episode(self) -> None:
+        obs, _ = self.env.reset(seed=self.seed) if self.t == 0 else self.env.reset()
+        self.obs = obs
+        self.window.reset(obs)
+        self.ep_return, self.ep_steps = 0.0, 0
 
     def run(self) -> list[dict]:
+        """Run (or continue) until `steps` env steps.  Returns the evaluations.
+
+        The loop is a small state machine so that it can stop and resume between any
+        two env steps and between any two updates of a burst: `pending_updates`
+        counts the updates still owed, `eval_due` an evaluation still owed."""
+        import signal
         from tqdm.auto import tqdm
         cfg = self.cfg
         self._t0 = time.perf_counter()
         if self.out is not None:
             self.out = Path(self.out)
             self.out.mkdir(parents=True, exist_ok=True)
-            self.write(final=False)
-        obs, _ = self.env.reset(seed=self.seed)
-        self.env.action_space.seed(self.seed)
-        w = self.window.reset(obs)
-        ep_return, ep_steps, last_return = 0.0, 0, float("nan")
-        bar = tqdm(total=self.steps, disable=not self.progress, desc=f"{self.preset} {self.env_id}", unit="step",
-                   mininterval=2.0)
-        last_updates, last_time = 0, time.perf_counter()
-        while self.t < self.steps:
-            self.t += 1
-            if self.t <= cfg.start_steps:
-                a = self.rng.uniform(-1.0, 1.0, self.agent.action_dim).astype(np.float32)
-            else:
-                a = self.agent.act(w, explore=True)
-            next_obs, r, term, trunc, _ = self.env.step(self.scaler.to_env(a))
-            self.replay.add(obs, a, r, next_obs, term, trunc)
-            ep_return += float(r)
-            ep_steps += 1
-            obs = next_obs
-            w = self.window.push(obs)
-
-            if self.allow_train and not cfg.checkpoints:
-                self._train(1)
-            if term or trunc:
-                if self.allow_train and cfg.checkpoints:
-                    save, n = self.tracker.end_episode(ep_steps, ep_return)
-                    if save:
-                        self.agent.save_checkpoint()
-                    self._train(n)
-                if self.t >= cfg.start_steps:
-                    self.allow_train = True
-                last_return = ep_return
-                obs, _ = self.env.reset()
-                w = self.window.reset(obs)
-                ep_return, ep_steps = 0.0, 0
-
-            if self.t % cfg.eval_freq == 0:
-                row = self.evaluate()
-                if self.out is not None:
-                    self.write(final=False)
-                now = time.perf_counter()
-                ups = (self.agent.training_steps - last_updates) / max(now - last_time, 1e-9)
-                last_updates, last_time = self.agent.training_steps, now
-                bar.set_postfix(eval=f"{row['return_mean']:.0f}", ret=f"{last_return:.0f}", upd_s=f"{ups:.0f}")
-            bar.update(1)
-        bar.close()
+        if self.obs is None:
+            self.env.action_space.seed(self.seed)
+            self._start_episode()
+        old_handlers = {}
+        if self.handle_signals:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                old_handlers[sig] = signal.signal(sig, self.request_stop)
+        bar = tqdm(total=self.steps, initial=self.t, disable=not self.progress, desc=f"{self.preset} {self.env_id}",
+                   unit="step", mininterval=2.0)
+        last_updates, last_time = self.agent.training_steps, time.perf_counter()
+        try:
+            while True:
+                if self.pending_updates > 0:                 # a burst at an episode end, or one step's update
+                    self._update_once()
+                    self.pending_updates -= 1
+                elif self.eval_due:
+                    row = self.evaluate()
+                    self.eval_due = False
+                    now = time.perf_counter()
+                    ups = (self.agent.training_steps - last_updates) / max(now - last_time, 1e-9)
+                    last_updates, last_time = self.agent.training_steps, now
+                    bar.set_postfix(eval=f"{row['return_mean']:.0f}", ret=f"{self.last_return:.0f}", upd_s=f"{ups:.0f}")
+                    if self.out is not None:
+                        self.write(final=False)
+                elif self.t >= self.steps:
+                    break
+                else:
+                    self._env_step()
+                    bar.update(1)
+                # Safe point: everything above is complete.
+                if self._stop_requested or (self.out is not None and self.save_every and
+                                            self.t - self._last_save >= self.save_every and self.pending_updates == 0):
+                    if self.out is not None:
+                        self.save_state()
+                    if self._stop_requested:
+                        self.stopped = "interrupted"
+                        break
+        except NonFiniteLoss as e:
+            self.stopped = f"non-finite loss: {e}"
+            if self.out is not None:
+                self.write(final=False)             # marks the run as stopped; state.pt stays the last good one
+            raise
+        finally:
+            bar.close()
+            for sig, h in old_handlers.items():
+                signal.signal(sig, h)
         self.wall_s += time.perf_counter() - self._t0
+        self._t0 = time.perf_counter()
         if self.out is not None:
-            self.write(final=True)
+            if not self.stopped:
+                self.save_state()
+            self.write(final=not self.stopped)
         return self.evaluations
+
+    def _env_step(self) -> None:
+        cfg = self.cfg
+        self.t += 1
+        w = self.window.current()
+        if self.t <= cfg.start_steps:
+            a = self.rng.uniform(-1.0, 1.0, self.agent.action_dim).astype(np.float32)
+        else:
+            a = self.agent.act(w, explore=True)
+        next_obs, r, term, trunc, _ = self.env.step(self.scaler.to_env(a))
+        self.replay.add(self.obs, a, r, next_obs, term, trunc)
+        self.ep_return += float(r)
+        self.ep_steps += 1
+        self.obs = next_obs
+        self.window.push(next_obs)
+        if self.allow_train and not cfg.checkpoints:
+            self.pending_updates = 1
+        if term or trunc:
+            if self.allow_train and cfg.checkpoints:
+                save, n = self.tracker.end_episode(self.ep_steps, self.ep_return)
+                if save:
+                    self.agent.save_checkpoint()
+                self.pending_updates = n
+            if self.t >= cfg.start_steps:
+                self.allow_train = True
+            self.last_return = self.ep_return
+            self._start_episode()
+        self.eval_due = self.t % cfg.eval_freq == 0
+
+    # ---------------------------------------------------------- resume state
+    def state_dict(self) -> dict:
+        return {"format": STATE_FORMAT, "env_id": self.env_id, "config": self.cfg.to_dict(), "seed": self.seed,
+                "steps": self.steps, "preset": self.preset, "budget": self.budget,
+                "agent": self.agent.state_dict(), "replay": self.replay.state_dict(), "tracker": self.tracker.state_dict(),
+                "loop": {"t": self.t, "allow_train": self.allow_train, "pending_updates": self.pending_updates,
+                         "eval_due": self.eval_due, "ep_return": self.ep_return, "ep_steps": self.ep_steps,
+                         "last_return": self.last_return, "best_return": self.best_return,
+                         "wall_s": self.wall_s + time.perf_counter() - self._t0},
+                "evaluations": self.evaluations, "obs": torch.as_tensor(np.asarray(self.obs)),
+                "window": {"states": self.window.states, "ep_pos": self.window.ep_pos,
+                           "head": self.window.head, "pos": self.window.pos},
+                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "env": get_env_state(self.env), "eval_env": get_env_state(self.eval_env)}
+
+    def save_state(self) -> None:
+        """Write out/state.pt atomically (temporary file, fsync, rename): a kill
+        during the write leaves the previous state intact."""
+        import io
+        import os
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        tmp = self.out / ".state.pt.tmp"
+        with open(tmp, "wb") as fh:
+            fh.write(buf.getvalue())
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.out / "state.pt")
+        self._last_save = self.t
+        self.write(final=False)
+
+    def load_state_dict(self, d: dict) -> None:
+        self.agent.load_state_dict(d["agent"])
+        self.replay.load_state_dict(d["replay"])
+        self.tracker.load_state_dict(d["tracker"])
+        loop = d["loop"]
+        for key in ("t", "allow_train", "pending_updates", "eval_due", "ep_return", "ep_steps", "last_return",
+                    "best_return", "wall_s"):
+            setattr(self, key, loop[key])
+        self.evaluations = list(d["evaluations"])
+        self.obs = d["obs"].numpy()
+        w = d["window"]
+        self.window.states.copy_(w["states"]), self.window.ep_pos.copy_(w["ep_pos"])
+        self.window.head, self.window.pos = w["head"], w["pos"]
+        self.rng.bit_generator.state = d["rng"]
+        torch.set_rng_state(d["torch_rng"])
+        self.env.reset()                                  # arms the wrappers; the state below replaces it
+        set_env_state(self.env, d["env"])
+        self.eval_env.reset()
+        set_env_state(self.eval_env, d["eval_env"])
+        self._last_save = self.t
+
+    @classmethod
+    def resume(cls, out: str | Path, steps: int | None = None, **kwargs) -> "Trainer":
+        """Rebuild a Trainer from out/state.pt; `steps` (the total) may extend the run."""
+        d = load_state(Path(out) / "state.pt")
+        trainer = cls(d["env_id"], Config.from_dict(d["config"]), steps=steps or d["steps"], seed=d["seed"], out=out,
+                      preset=d["preset"], budget=d["budget"], **kwargs)
+        if trainer.steps < d["loop"]["t"]:
+            raise ValueError(f"--steps {trainer.steps} is below the {d['loop']['t']} steps this run has already done")
+        trainer.load_state_dict(d)
+        return trainer
 
     # --------------------------------------------------------------- results
     def info(self, final: bool) -> dict:
@@ -174,10 +310,11 @@ class Trainer:
             "preset": self.preset, "env_id": self.env_id, "env_version": env_version(self.env),
             "env_max_episode_steps": spec.max_episode_steps if spec else None,
             "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t, "finished": final,
+            "stopped": self.stopped,
             "budget": self.budget, "config": self.cfg.to_dict(),
             "device": str(self.device), "torch_threads": torch.get_num_threads(),
             "packages": results.package_versions(), "git_commit": results.git_commit(),
-            "machine": results.machine(), "wall_s": round(self.wall_s if final else time.perf_counter() - self._t0, 2),
+            "machine": results.machine(), "wall_s": round(self.wall_s + (0 if final else time.perf_counter() - self._t0), 2),
             "training_steps": self.agent.training_steps,
         }
 

@@ -63,3 +63,43 @@ def test_load_model_rejects_foreign_files(tmp_path):
     bad.write_bytes(b"not a model")
     with pytest.raises(ValueError, match="not a ha3c_teach model"):
         load_model(bad)
+
+
+def test_resume_errors_are_one_line(tmp_path):
+    p = run_cli("train", "--resume", str(tmp_path / "nothing"), check=False)
+    assert p.returncode == 2 and "no resumable state" in p.stderr and "Traceback" not in p.stderr
+    run_dir = tmp_path / "run"
+    run_cli("train", "--env", "InvertedPendulum-v4", "--steps", "300", "--small", "--start-steps", "100",
+            "--eval-freq", "300", "--eval-episodes", "1", "--hidden-dim", "32", "--zs-dim", "16",
+            "--out", str(run_dir), "--no-progress")
+    p = run_cli("train", "--resume", str(run_dir), "--env", "Hopper-v4", check=False)
+    assert p.returncode == 2 and "another configuration" in p.stderr and "--env Hopper-v4" in p.stderr
+    p = run_cli("train", "--resume", str(run_dir), "--batch-size", "128", check=False)
+    assert p.returncode == 2 and "--batch-size 128" in p.stderr
+    p = run_cli("train", "--env", "InvertedPendulum-v4", "--out", str(run_dir), check=False)
+    assert p.returncode == 2 and "--resume" in p.stderr
+    (run_dir / "state.pt").write_bytes(b"garbage")
+    p = run_cli("train", "--resume", str(run_dir), check=False)
+    assert p.returncode == 2 and "truncated, corrupt" in p.stderr
+
+
+def test_non_finite_loss_stops_and_keeps_the_last_good_state(tmp_path):
+    from ha3c_teach import make_config
+    from ha3c_teach.train import NonFiniteLoss, Trainer, load_state
+    t = Trainer("InvertedPendulum-v4", make_config("ha3c", small=True, start_steps=100, eval_freq=200, hidden_dim=32,
+                                                   zs_dim=16), steps=400, seed=0, out=tmp_path, progress=False, save_every=150)
+    real = t.agent.train_step
+
+    def poisoned(replay):
+        info = real(replay)
+        if t.t > 300:
+            info["critic_loss"] = float("nan")
+        return info
+
+    t.agent.train_step = poisoned
+    with pytest.raises(NonFiniteLoss, match="non-finite loss"):
+        t.run()
+    state = load_state(tmp_path / "state.pt")
+    assert 150 <= state["loop"]["t"] <= 301
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert not info["finished"] and info["stopped"].startswith("non-finite")
