@@ -32,6 +32,18 @@ def lap_huber(td: torch.Tensor, min_priority: float) -> torch.Tensor:
     return torch.where(td < min_priority, 0.5 * td.pow(2), min_priority * td).sum(1).mean()
 
 
+def make_adam(params, lr: float, fused: bool) -> torch.optim.Adam:
+    """Adam; fused=True uses torch's fused kernel (one kernel for all parameters) where
+    this torch build has one for the device, else the foreach implementation."""
+    params = list(params)
+    if fused:
+        try:
+            return torch.optim.Adam(params, lr=lr, fused=True)
+        except (RuntimeError, TypeError):
+            pass
+    return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
 class HA3C:
     def __init__(self, state_dim: int, action_dim: int, cfg: Config | None = None,
                  device: str | torch.device = "cpu", seed: int = 0):
@@ -47,17 +59,19 @@ class HA3C:
         self.critic = Critic(state_dim, action_dim, cfg).to(dev)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.checkpoint_actor = copy.deepcopy(self.actor)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
+        self.actor_opt = make_adam(self.actor.parameters(), cfg.actor_lr, cfg.fused_adam)
+        self.critic_opt = make_adam(self.critic.parameters(), cfg.critic_lr, cfg.fused_adam)
         if cfg.encoder:
             self.encoder = Encoder(state_dim, action_dim, cfg).to(dev)
             self.fixed_encoder = copy.deepcopy(self.encoder)
             self.fixed_encoder_target = copy.deepcopy(self.encoder)
             self.checkpoint_encoder = copy.deepcopy(self.encoder)
-            self.encoder_opt = torch.optim.Adam(self.encoder.parameters(), lr=cfg.encoder_lr)
+            self.encoder_opt = make_adam(self.encoder.parameters(), cfg.encoder_lr, cfg.fused_adam)
         else:
             self.encoder = self.fixed_encoder = self.fixed_encoder_target = self.checkpoint_encoder = None
 
+        # Opt-in bf16 autocast for the forward passes (CPUs with AMX, GPUs); losses stay fp32.
+        self.autocast = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16")
         # Value clipping (eq. 3): bounds in use, and the running extremes of the targets.
         self.q_min, self.q_max = 0.0, 0.0
         self.running_min, self.running_max = 1e8, -1e8
@@ -73,8 +87,9 @@ class HA3C:
         w = w.unsqueeze(0) if single else w
         actor = self.checkpoint_actor if use_checkpoint else self.actor
         encoder = self.checkpoint_encoder if use_checkpoint else self.fixed_encoder
-        zs = encoder.zs(w) if encoder is not None else None
-        a = actor(w[:, -1], zs)
+        with self.autocast:
+            zs = encoder.zs(w) if encoder is not None else None
+            a = actor(w[:, -1], zs).float()
         if explore:
             noise = torch.randn(a.shape, generator=self.generator, device=self.device)
             a = (a + noise * self.cfg.exploration_noise).clamp(-1, 1)
@@ -103,7 +118,7 @@ class HA3C:
         q_next = self.critic_target(s_next, next_action, zsa, zs).min(1, keepdim=True)[0]
         if c.value_clipping:
             q_next = q_next.clamp(self.q_min, self.q_max)
-        target = reward + not_done * c.gamma * q_next
+        target = reward + not_done * c.gamma * q_next.float()
         self.running_max = max(self.running_max, float(target.max()))
         self.running_min = min(self.running_min, float(target.min()))
         return target
@@ -117,7 +132,7 @@ class HA3C:
                 zsa = self.fixed_encoder.zsa(zs, action)
         else:
             zs = zsa = None
-        q = self.critic(s_t, action, zsa, zs)                  # (B, 2)
+        q = self.critic(s_t, action, zsa, zs).float()          # (B, 2)
         td = (q - target).abs()                                # (B, 2)
         loss = lap_huber(td, self.cfg.min_priority) if self.cfg.lap else td.pow(2).sum(1).mean()
         return loss, td, zs
@@ -127,7 +142,7 @@ class HA3C:
         s_t = window[:, -1]
         a = self.actor(s_t, zs)
         zsa = self.fixed_encoder.zsa(zs, a) if self.cfg.encoder else None
-        q = self.critic(s_t, a, zsa, zs)
+        q = self.critic(s_t, a, zsa, zs).float()
         return -(q.mean() if self.cfg.encoder else q[:, 0].mean())   # TD7 averages heads; TD3 uses Q1
 
     # ----------------------------------------------------------------- update
@@ -136,6 +151,10 @@ class HA3C:
 
         Returns the losses, the new LAP priorities (B,) and whether the targets were
         refreshed; the caller writes the priorities back to the replay buffer."""
+        with self.autocast:
+            return self._update(batch)
+
+    def _update(self, batch) -> dict:
         window, action, reward, next_window, not_done = batch
         c = self.cfg
         self.training_steps += 1
@@ -153,7 +172,7 @@ class HA3C:
         loss.backward()
         self.critic_opt.step()
         info["critic_loss"] = loss.item()
-        info["priority"] = td.max(1)[0].clamp(min=c.min_priority).pow(c.alpha)  # LAP
+        info["priority"] = td.float().max(1)[0].clamp(min=c.min_priority).pow(c.alpha)  # LAP
 
         actor_updated = self.training_steps % c.policy_freq == 0
         if actor_updated:                                     # eq. 4, every t_pol steps

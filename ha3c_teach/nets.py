@@ -126,35 +126,58 @@ class Actor(nn.Module):
         return self.net(x)                                             # (B, A)
 
 
+class TwinLinear(nn.Module):
+    """Two independent Linear layers evaluated in one batched matmul.
+
+    weight (2, out, in), bias (2, out); input (2, B, in) or (B, in) shared by both
+    heads -> (2, B, out).  Initialised from two nn.Linear layers, so a seed gives the
+    same weights as two separate heads."""
+
+    def __init__(self, in_features: int, out_features: int, layers: tuple[nn.Linear, nn.Linear] | None = None):
+        super().__init__()
+        layers = layers or (nn.Linear(in_features, out_features), nn.Linear(in_features, out_features))
+        self.weight = nn.Parameter(torch.stack([l.weight.detach() for l in layers]))
+        self.bias = nn.Parameter(torch.stack([l.bias.detach() for l in layers]).unsqueeze(1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dim() == 2:                                                   # shared input: (B, in)
+            return torch.matmul(x, self.weight.transpose(1, 2)) + self.bias
+        return torch.baddbmm(self.bias, x, self.weight.transpose(1, 2))    # (2, B, in) -> (2, B, out)
+
+
 class Critic(nn.Module):
-    """Twin Q-heads (Pseudocode 1), both computed in one call; returns (B, 2).
+    """Twin Q-heads (Pseudocode 1), both computed in one batched call; returns (B, 2).
 
     x = AvgL1Norm(Linear(d + A, 256)([s_t, a])); [z^{s,a}, z^s, x] -> ELU -> ELU -> 1.
     With encoder=False (plain TD3): [s_t, a] -> 256 -> 256 -> 1, ReLU.
+    The two heads' layers are stacked (`TwinLinear`), so each layer of both heads is
+    one batched matmul instead of two.
     """
 
     def __init__(self, state_dim: int, action_dim: int, cfg: Config):
         super().__init__()
         h = cfg.hidden_dim
         self.uses_z = cfg.encoder
-        self.heads = nn.ModuleList([self._head(state_dim, action_dim, cfg) for _ in range(2)])
-
-    def _head(self, state_dim, action_dim, cfg):
-        h = cfg.hidden_dim
-        if not cfg.encoder:
-            return nn.Sequential(nn.Linear(state_dim + action_dim, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 1))
-        head = nn.Module()
-        head.l0 = nn.Linear(state_dim + action_dim, h)
-        head.mlp = nn.Sequential(nn.Linear(2 * cfg.zs_dim + h, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, 1))
-        return head
+        sa = state_dim + action_dim
+        # Build the layers head by head, as two separate networks would be built, so the
+        # initial weights do not depend on the stacking.
+        if self.uses_z:
+            sizes = [(sa, h), (2 * cfg.zs_dim + h, h), (h, h), (h, 1)]
+        else:
+            sizes = [(sa, h), (h, h), (h, 1)]
+        per_head = [[nn.Linear(i, o) for i, o in sizes] for _ in range(2)]
+        self.layers = nn.ModuleList([TwinLinear(i, o, (per_head[0][n], per_head[1][n])) for n, (i, o) in enumerate(sizes)])
 
     def forward(self, s_t, action, zsa=None, zs=None) -> torch.Tensor:
-        sa = torch.cat([s_t, action], dim=-1)
-        qs = []
-        for head in self.heads:
-            if self.uses_z:
-                x = torch.cat([zsa, zs, avg_l1_norm(head.l0(sa))], dim=-1)
-                qs.append(head.mlp(x))
-            else:
-                qs.append(head(sa))
-        return torch.cat(qs, dim=-1)                                   # (B, 2)
+        sa = torch.cat([s_t, action], dim=-1)                                  # (B, d + A)
+        if self.uses_z:
+            x = avg_l1_norm(self.layers[0](sa))                                # (2, B, 256)
+            emb = torch.cat([zsa, zs], dim=-1).expand(2, -1, -1)              # (2, B, 2Z), shared
+            x = F.elu(self.layers[1](torch.cat([emb, x], dim=-1)))
+            x = F.elu(self.layers[2](x))
+            q = self.layers[3](x)                                              # (2, B, 1)
+        else:
+            x = F.relu(self.layers[0](sa))
+            x = F.relu(self.layers[1](x))
+            q = self.layers[2](x)
+        return q.squeeze(-1).transpose(0, 1)                                   # (B, 2)

@@ -156,3 +156,33 @@ def test_act_uses_window_for_ha3c_only():
     assert not np.allclose(agent.act(w), agent.act(w2))
     agent, _ = _agent_and_replay("copy_aug")
     np.testing.assert_allclose(agent.act(w), agent.act(w2))
+
+
+def test_twin_linear_equals_two_separate_layers():
+    from ha3c_teach.nets import TwinLinear
+    torch.manual_seed(0)
+    a, b = torch.nn.Linear(5, 4), torch.nn.Linear(5, 4)
+    twin = TwinLinear(5, 4, (a, b))
+    x = torch.randn(3, 5)
+    out = twin(x)
+    torch.testing.assert_close(out[0], a(x)), torch.testing.assert_close(out[1], b(x))
+    xs = torch.randn(2, 3, 5)
+    out = twin(xs)
+    torch.testing.assert_close(out[0], a(xs[0])), torch.testing.assert_close(out[1], b(xs[1]))
+
+
+def _losses(**kw):
+    agent, rb = _agent_and_replay(**kw)
+    return np.array([[agent.train_step(rb)[k] for k in ("critic_loss", "encoder_loss")] for _ in range(60)])
+
+
+def test_fused_adam_changes_losses_only_by_reduction_order():
+    # Fused and foreach Adam compute the same update with a different order of float
+    # operations; over 60 steps the losses agree to ~1e-5 relative.
+    np.testing.assert_allclose(_losses(fused_adam=True), _losses(fused_adam=False), rtol=1e-4, atol=1e-6)
+
+
+def test_bf16_autocast_runs_and_stays_close_at_first():
+    fp32, bf16 = _losses(), _losses(amp="bf16")
+    assert np.all(np.isfinite(bf16))
+    np.testing.assert_allclose(bf16[0], fp32[0], rtol=0.05)      # same start, bf16 rounding only
