@@ -39,20 +39,13 @@ def rollout_states(agent, env_id: str, episodes: int = 5, seed: int = 0, use_che
     """States reached by a (saved) policy without exploration noise, with the rewards of reaching them."""
     from .envs import ActionScaler, make_env
     from .history import RollingWindow
+    from .train import run_episode
     env = make_env(env_id)
     scaler = ActionScaler(env.action_space)
     window = RollingWindow(agent.cfg.window, env.observation_space.shape[0])
-    states, rewards = [], []
-    for e in range(episodes):
-        obs, _ = env.reset(seed=seed + e)
-        w, done = window.reset(obs), False
-        while not done:
-            obs, r, term, trunc, _ = env.step(scaler.to_env(agent.act(w, use_checkpoint=use_checkpoint and agent.cfg.checkpoints)))
-            states.append(obs)
-            rewards.append(r)
-            done = term or trunc
-            w = window.push(obs)
-    return {"states": np.asarray(states, dtype=np.float32), "rewards": np.asarray(rewards, dtype=np.float32)}
+    eps = [run_episode(agent, env, window, scaler, use_checkpoint=use_checkpoint and agent.cfg.checkpoints,
+                       seed=seed + e, record=True) for e in range(episodes)]
+    return {"states": np.concatenate([e["states"] for e in eps]), "rewards": np.concatenate([e["rewards"] for e in eps])}
 
 
 def joint_umap(sets: dict, n_neighbors: int = 15, min_dist: float = 0.1, random_state: int | None = 0) -> dict:

@@ -101,19 +101,11 @@ class Trainer:
 
     # ------------------------------------------------------------ evaluation
     def evaluate(self) -> dict:
-        use_ckpt = self.cfg.checkpoints
         returns = []
         for i in range(self.cfg.eval_episodes):
-            obs, _ = self.eval_env.reset(seed=self.seed + 10_000 + i) if not self.evaluations and i == 0 else self.eval_env.reset()
-            w = self.eval_window.reset(obs)
-            total, done = 0.0, False
-            while not done:
-                a = self.agent.act(w, explore=False, use_checkpoint=use_ckpt)
-                obs, r, term, trunc, _ = self.eval_env.step(self.scaler.to_env(a))
-                total += float(r)
-                done = term or trunc
-                w = self.eval_window.push(obs)
-            returns.append(total)
+            seed = self.seed + 10_000 if not self.evaluations and i == 0 else None
+            returns.append(run_episode(self.agent, self.eval_env, self.eval_window, self.scaler,
+                                       use_checkpoint=self.cfg.checkpoints, seed=seed)["return"])
         returns = np.asarray(returns)
         self.best_return = max(self.best_return, float(returns.mean()))
         row = {"step": self.t, "return_mean": float(returns.mean()), "return_std": float(returns.std()),
@@ -325,6 +317,27 @@ class Trainer:
             save_model(self.agent, self.out / "model.pt", self.env_id)
             if self.save_states:
                 save_visited_states(self.replay, self.out / "visited_states.npz", self.save_states, self.seed)
+
+
+def run_episode(agent: HA3C, env, window: RollingWindow, scaler: ActionScaler, use_checkpoint: bool,
+                seed: int | None = None, record: bool = False) -> dict:
+    """One episode without exploration noise.  Returns {"return"} and, with record=True,
+    the states reached and the rewards of reaching them."""
+    obs, _ = env.reset(seed=seed)
+    w = window.reset(obs)
+    total, done, states, rewards = 0.0, False, [], []
+    while not done:
+        obs, r, term, trunc, _ = env.step(scaler.to_env(agent.act(w, explore=False, use_checkpoint=use_checkpoint)))
+        total += float(r)
+        done = term or trunc
+        w = window.push(obs)
+        if record:
+            states.append(obs)
+            rewards.append(r)
+    out = {"return": total}
+    if record:
+        out["states"], out["rewards"] = np.asarray(states, dtype=np.float32), np.asarray(rewards, dtype=np.float32)
+    return out
 
 
 def save_model(agent: HA3C, path: Path, env_id: str) -> None:
