@@ -98,6 +98,7 @@ class Trainer:
         self.ep_return, self.ep_steps, self.last_return = 0.0, 0, float("nan")
         self._stop_requested, self.stopped, self._last_save = False, None, 0
         self._t0 = time.perf_counter()
+        self.commit = results.git_commit()          # the code this process runs, taken at the start
 
     # ------------------------------------------------------------ evaluation
     def evaluate(self) -> dict:
@@ -305,7 +306,7 @@ class Trainer:
             "stopped": self.stopped,
             "budget": self.budget, "config": self.cfg.to_dict(),
             "device": str(self.device), "torch_threads": torch.get_num_threads(),
-            "packages": results.package_versions(), "git_commit": results.git_commit(),
+            "packages": results.package_versions(), "git_commit": self.commit,
             "machine": results.machine(), "wall_s": round(self.wall_s + (0 if final else time.perf_counter() - self._t0), 2),
             "training_steps": self.agent.training_steps,
         }
