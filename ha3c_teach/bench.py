@@ -60,10 +60,10 @@ def filled_replay(state_dim, action_dim, k, n, device, lap=True) -> KOrderReplay
     return rb
 
 
-def update_rate(preset: str, batch: int, device, repeats: int) -> dict:
+def update_rate(preset: str, batch: int, device, repeats: int, amp: str = "off") -> dict:
     from torch.utils.flop_counter import FlopCounterMode
     d, A = DIMS["Hopper"]
-    cfg = make_config(preset, env_id="Hopper-v4", batch_size=batch)
+    cfg = make_config(preset, env_id="Hopper-v4", batch_size=batch, amp=amp)
     agent = HA3C(d, A, cfg, device=device)
     rb = filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap)
     per = cfg.policy_freq                          # average over one actor period: t_pol steps, one actor update
@@ -77,16 +77,17 @@ def update_rate(preset: str, batch: int, device, repeats: int) -> dict:
             "_agent": agent, "_rb": rb}
 
 
-def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512)) -> dict:
+def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512),
+        amp: str = "off") -> dict:
     dev = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     out = {"device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"cpu ({torch.get_num_threads()} threads)",
-           "torch": torch.__version__, "threads": torch.get_num_threads()}
+           "torch": torch.__version__, "threads": torch.get_num_threads(), "amp": amp}
     peak = matmul_peak(dev)
     out["peak_gflops"] = round(peak, 1)
     updates, ha3c512 = [], None
     for preset in presets:
         for batch in batches:
-            r = update_rate(preset, batch, dev, repeats)
+            r = update_rate(preset, batch, dev, repeats, amp)
             agent, rb = r.pop("_agent"), r.pop("_rb")
             r["peak_fraction"] = round(r["gflop_per_update"] * r["updates_per_s"] / peak, 3)
             updates.append(r)
@@ -117,7 +118,8 @@ def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug",
 
 
 def format_table(res: dict) -> str:
-    lines = [f"device: {res['device']} | torch {res['torch']} | threads {res['threads']} | fp32 matmul peak {res['peak_gflops']:.1f} GFLOP/s",
+    lines = [f"device: {res['device']} | torch {res['torch']} | threads {res['threads']} | amp {res['amp']} | "
+             f"fp32 matmul peak {res['peak_gflops']:.1f} GFLOP/s (fractions below are of this fp32 peak)",
              "", f"{'preset':8s} {'batch':>5s} {'updates/s (median)':>19s} {'best':>7s} {'GFLOP/update':>13s} {'of peak':>8s}"]
     for u in res["updates"]:
         lines.append(f"{u['preset']:8s} {u['batch']:5d} {u['updates_per_s']:19.1f} {u['updates_per_s_best']:7.1f} "

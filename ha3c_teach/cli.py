@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--device", default=None, help="cpu, cuda, ... (default: CUDA when present)")
     b.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     b.add_argument("--presets", default="ha3c,no_aug,td7,td3", help="comma-separated presets")
+    b.add_argument("--amp", default="off", help="off, or bf16 to time the opt-in bf16 autocast path")
     b.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
 
     pl = sub.add_parser("plot", help="plot learning curves of run folders against the paper's numbers")
@@ -127,7 +128,7 @@ def cmd_bench(args) -> int:
     from . import bench
     if args.threads:
         torch.set_num_threads(args.threads)
-    res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")))
+    res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")), amp=args.amp)
     print(json.dumps(res, indent=1) if args.json else bench.format_table(res))
     return 0
 
