@@ -341,6 +341,15 @@ def run_episode(agent: HA3C, env, window: RollingWindow, scaler: ActionScaler, u
     return out
 
 
+def make_agent(env_id: str, preset: str = "ha3c", seed: int = 0, device: str | None = None, **overrides) -> HA3C:
+    """An agent sized for a Gymnasium env, with a preset's config (the notebooks' entry point):
+    agent.act(window), agent.update(batch), save_model(agent, path, env_id), load_model(path)."""
+    from .config import make_config
+    env = make_env(env_id)
+    cfg = make_config(preset, env_id=env_id, **overrides)
+    return HA3C(env.observation_space.shape[0], env.action_space.shape[0], cfg, device=pick_device(device), seed=seed)
+
+
 def save_model(agent: HA3C, path: Path, env_id: str) -> None:
     import io, os
     buf = io.BytesIO()

@@ -186,3 +186,18 @@ def test_bf16_autocast_runs_and_stays_close_at_first():
     fp32, bf16 = _losses(), _losses(amp="bf16")
     assert np.all(np.isfinite(bf16))
     np.testing.assert_allclose(bf16[0], fp32[0], rtol=0.05)      # same start, bf16 rounding only
+
+
+def test_agent_api_build_act_update_save_load(tmp_path):
+    from ha3c_teach.train import load_model, make_agent, save_model
+    agent = make_agent("InvertedPendulum-v4", "ha3c", batch_size=16, **SMALL_NETS)
+    window = np.zeros((agent.cfg.window, agent.state_dim), dtype=np.float32)
+    assert agent.act(window).shape == (agent.action_dim,)
+    rb = KOrderReplay(agent.state_dim, agent.action_dim, agent.cfg.window, capacity=200)
+    for t in range(50):
+        rb.add(np.random.randn(agent.state_dim), np.zeros(agent.action_dim), 1.0, np.random.randn(agent.state_dim), False, False)
+    info = agent.update(rb.sample(16))
+    assert {"encoder_loss", "critic_loss", "priority"} <= set(info)
+    save_model(agent, tmp_path / "m.pt", "InvertedPendulum-v4")
+    again = load_model(tmp_path / "m.pt")
+    np.testing.assert_allclose(again.act(window), agent.act(window))
