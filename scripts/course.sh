@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 . .venv/bin/activate
-export HA3C_FIGURES="$PWD/course_output/figures" MPLBACKEND=Agg
+export HA3C_FIGURES="$PWD/course_output/figures"
 mkdir -p course_output/figures
 for nb in notebooks/*.ipynb; do
   echo "== $nb"
