@@ -38,11 +38,7 @@ def collect(env_id: str, steps: int, k: int, seed: int = 0) -> KOrderReplay:
 
 def all_transitions(rb: KOrderReplay):
     """Every stored transition, in storage order: the same tuple as `sample`."""
-    from .history import gather_windows
-    idx = torch.nonzero(rb.priority[: rb.size] > 0).squeeze(1)
-    nxt = (idx + 1) % rb.capacity
-    return (gather_windows(rb.state, rb.ep_pos, idx, rb.k), rb.action[idx], rb.reward[idx],
-            gather_windows(rb.state, rb.ep_pos, nxt, rb.k), rb.not_done[idx])
+    return rb.transitions(rb.sampleable_rows())
 
 
 class StateProbe(nn.Module):

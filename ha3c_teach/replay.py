@@ -98,9 +98,17 @@ class KOrderReplay:
         u = torch.rand(batch_size, generator=self.generator, device=self.device) * total
         idx = torch.searchsorted(csum, u, right=True).clamp_(max=self.size - 1)
         self.last_idx = idx
+        return self.transitions(idx)
+
+    def transitions(self, idx: torch.Tensor):
+        """The stored transitions at rows idx, as (s_{k,t}, a_t, r_t, s_{k,t+1}, not_done)."""
         nxt = (idx + 1) % self.capacity
         return (gather_windows(self.state, self.ep_pos, idx, self.k), self.action[idx], self.reward[idx],
                 gather_windows(self.state, self.ep_pos, nxt, self.k), self.not_done[idx])
+
+    def sampleable_rows(self) -> torch.Tensor:
+        """Rows holding a complete transition whose windows are intact (priority > 0)."""
+        return torch.nonzero(self.priority[: self.size] > 0).squeeze(1)
 
     # --------------------------------------------------------------- priorities
     def update_priority(self, priority: torch.Tensor) -> None:

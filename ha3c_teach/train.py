@@ -252,15 +252,9 @@ class Trainer:
         """Write out/state.pt atomically (temporary file, fsync, rename): a kill
         during the write leaves the previous state intact."""
         import io
-        import os
         buf = io.BytesIO()
         torch.save(self.state_dict(), buf)
-        tmp = self.out / ".state.pt.tmp"
-        with open(tmp, "wb") as fh:
-            fh.write(buf.getvalue())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.out / "state.pt")
+        results.atomic_write_bytes(self.out / "state.pt", buf.getvalue())
         self._last_save = self.t
         self.write(final=False)
 
@@ -351,13 +345,11 @@ def make_agent(env_id: str, preset: str = "ha3c", seed: int = 0, device: str | N
 
 
 def save_model(agent: HA3C, path: Path, env_id: str) -> None:
-    import io, os
+    import io
     buf = io.BytesIO()
     torch.save({"format": "ha3c_teach.model/1", "env_id": env_id, "config": agent.cfg.to_dict(),
                 "state_dim": agent.state_dim, "action_dim": agent.action_dim, "agent": agent.state_dict()}, buf)
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, path)
+    results.atomic_write_bytes(path, buf.getvalue())
 
 
 def load_model(path: str | Path, device: str = "cpu") -> HA3C:
@@ -377,7 +369,7 @@ def load_model(path: str | Path, device: str = "cpu") -> HA3C:
 def save_visited_states(replay: KOrderReplay, path: Path, n: int, seed: int) -> None:
     """A uniform subsample of n stored transitions: the state reached s_{t+1}, the
     reward r_t of reaching it, and the env step at which it was stored."""
-    rows = torch.nonzero(replay.priority[: replay.size] > 0).squeeze(1)      # sampleable transitions
+    rows = replay.sampleable_rows()
     rng = np.random.default_rng(seed)
     pick = torch.as_tensor(np.sort(rng.choice(len(rows), size=min(n, len(rows)), replace=False)), dtype=torch.long)
     rows = rows[pick]
