@@ -94,7 +94,7 @@ def cmd_train(args) -> int:
         if clash or args.small:
             raise ValueError(f"--resume {args.resume} was started with another configuration: {', '.join(clash) or '--small'}; "
                              "drop these options or start a new run")
-        trainer = Trainer.resume(args.resume, steps=args.steps, **common)
+        trainer = Trainer.resume(args.resume, steps=args.steps, state=saved, **common)
         trainer.command = (saved.get("command") or "") + f"  [resumed: {command}]"
         out = args.resume
     else:

@@ -42,18 +42,27 @@ class NonFiniteLoss(RuntimeError):
 STATE_FORMAT = "ha3c_teach.state/1"
 
 
+MODEL_FORMAT = "ha3c_teach.model/1"
+
+
+def _load_ours(path: Path, fmt: str, unreadable: str, device: str = "cpu") -> dict:
+    """torch.load with weights_only=True (no code in the file can run), then check the
+    file's format marker; both failures become one-line ValueErrors."""
+    try:
+        d = torch.load(path, map_location=device, weights_only=True)
+    except Exception as e:  # noqa: BLE001 - truncated, corrupt or foreign
+        raise ValueError(f"{path} {unreadable} ({type(e).__name__})") from None
+    if not isinstance(d, dict) or d.get("format") != fmt:
+        raise ValueError(f"{path} {unreadable} (no {fmt!r} marker)")
+    return d
+
+
 def load_state(path: Path) -> dict:
-    """Load a resumable state with weights_only=True (no code in the file can run)."""
+    """Load a resumable state.pt."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no resumable state at {path}: was the run started with --out?")
-    try:
-        d = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # noqa: BLE001 - truncated, corrupt or foreign
-        raise ValueError(f"{path} is truncated, corrupt or not a ha3c_teach state ({type(e).__name__})") from None
-    if not isinstance(d, dict) or d.get("format") != STATE_FORMAT:
-        raise ValueError(f"{path} is not a ha3c_teach state (no {STATE_FORMAT!r} marker)")
-    return d
+    return _load_ours(path, STATE_FORMAT, "is truncated, corrupt or not a ha3c_teach state")
 
 
 @dataclass
@@ -280,9 +289,10 @@ class Trainer:
         self._last_save = self.t
 
     @classmethod
-    def resume(cls, out: str | Path, steps: int | None = None, **kwargs) -> "Trainer":
-        """Rebuild a Trainer from out/state.pt; `steps` (the total) may extend the run."""
-        d = load_state(Path(out) / "state.pt")
+    def resume(cls, out: str | Path, steps: int | None = None, state: dict | None = None, **kwargs) -> "Trainer":
+        """Rebuild a Trainer from out/state.pt (or from `state`, that file already
+        loaded); `steps` (the total) may extend the run."""
+        d = state if state is not None else load_state(Path(out) / "state.pt")
         trainer = cls(d["env_id"], Config.from_dict(d["config"]), steps=steps or d["steps"], seed=d["seed"], out=out,
                       preset=d["preset"], budget=d["budget"], **kwargs)
         if trainer.steps < d["loop"]["t"]:
@@ -347,7 +357,7 @@ def make_agent(env_id: str, preset: str = "ha3c", seed: int = 0, device: str | N
 def save_model(agent: HA3C, path: Path, env_id: str) -> None:
     import io
     buf = io.BytesIO()
-    torch.save({"format": "ha3c_teach.model/1", "env_id": env_id, "config": agent.cfg.to_dict(),
+    torch.save({"format": MODEL_FORMAT, "env_id": env_id, "config": agent.cfg.to_dict(),
                 "state_dim": agent.state_dim, "action_dim": agent.action_dim, "agent": agent.state_dict()}, buf)
     results.atomic_write_bytes(path, buf.getvalue())
 
@@ -355,12 +365,7 @@ def save_model(agent: HA3C, path: Path, env_id: str) -> None:
 def load_model(path: str | Path, device: str = "cpu") -> HA3C:
     """Load a model.pt written by `save_model`.  Uses weights_only=True: no code in
     the file can run."""
-    try:
-        d = torch.load(path, map_location=device, weights_only=True)
-    except Exception as e:  # noqa: BLE001 - any unpickling failure means "not our file"
-        raise ValueError(f"{path} is not a ha3c_teach model file ({type(e).__name__})") from None
-    if not isinstance(d, dict) or d.get("format") != "ha3c_teach.model/1":
-        raise ValueError(f"{path} is not a ha3c_teach model file (no 'ha3c_teach.model/1' marker)")
+    d = _load_ours(path, MODEL_FORMAT, "is not a ha3c_teach model file", device)
     agent = HA3C(d["state_dim"], d["action_dim"], Config.from_dict(d["config"]), device=device)
     agent.load_state_dict(d["agent"])
     return agent
