@@ -30,7 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", help="train an agent on a Gymnasium env and write a run folder")
     t.add_argument("--algo", default=None, help=f"preset: {', '.join(PRESETS)} (default ha3c)")
-    t.add_argument("--env", default=None, help="Gymnasium env id with bounded Box actions (default Hopper-v4)")
+    t.add_argument("--env", default=None, help="Gymnasium env id with bounded Box actions (default Hopper-v4): MuJoCo "
+                   "(Hopper-v5, ...), Box2D (BipedalWalkerHardcore-v3, extra box2d), DeepMind Control "
+                   "(dm_control/walker-run-v0 or dmc:walker-run, extra dmc)")
     t.add_argument("--steps", type=int, default=None, help="total environment steps of the run (default 300000); "
                    "with --resume, a larger total extends the run")
     t.add_argument("--seed", type=int, default=None, help="(default 0)")
@@ -94,6 +96,7 @@ def _set_threads(threads: int | None) -> None:
 
 
 def cmd_train(args) -> int:
+    from .envs import resolve_env_id
     from .loop import Trainer
     from .model_io import load_state, pick_device
     _set_threads(args.threads)
@@ -107,7 +110,7 @@ def cmd_train(args) -> int:
                   handle_signals=True, device=args.device)
     if args.resume is not None:
         saved = load_state(args.resume / "state.pt")
-        given = {"env": (args.env, saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
+        given = {"env": (args.env and resolve_env_id(args.env), saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
         given.update({k: (v, saved["config"][k]) for k, v in overrides.items() if v is not None})
         clash = [f"--{k.replace('_', '-')} {v} (saved: {w})" for k, (v, w) in given.items() if v is not None and v != w]
         if clash or args.small:

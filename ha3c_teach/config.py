@@ -196,22 +196,33 @@ FAMILY = {"ha3c": "ha3c", "no_aug": "ha3c", "copy_aug": "ha3c", "concat_aug": "h
 SMALL_BUDGET = dict(start_steps=1_000, batch_size=64, eval_freq=1_000, eval_episodes=3, buffer_size=100_000)
 
 # Environment-specific values, each with the preset families it applies to and its source
-# (docs/decisions.md D4).
-# An env id matches when its name (after any "namespace/") starts with `prefix`.
+# (docs/decisions.md D4, D25).
+# An env id (a short name such as dmc:walker-run first resolved to its Gymnasium id) matches when
+# its name (after any "namespace/") starts with `prefix`; a prefix with a namespace must match the whole id.
+_H2 = ("paper H.2 (DMC): \"For other tasks, l_e is set as 0.0005 and c is set as (-0.1, 0.1)\" "
+       "(for HA3C; TD3 and TD7 keep theirs)")
 ENV_OVERRIDES = [
     dict(prefix="Hopper", families=("ha3c",), values=dict(gamma=0.992),
          source='paper App. G: "For Hopper, gamma is set as 0.992" (for HA3C; TD3 and TD7 keep 0.99)'),
+    *[dict(prefix=f"dm_control/{task}-", families=("ha3c",), values=dict(encoder_lr=5e-4, noise_clip=0.1), source=_H2)
+      for task in ("ball_in_cup-catch", "walker-run", "cheetah-run", "reacher-hard")],
+    dict(prefix="dm_control/quadruped-run-", families=("ha3c",),
+         values=dict(encoder_lr=6e-4, target_policy_noise=0.06, noise_clip=0.12),
+         source='paper H.2 (DMC): "For quadruped-run, l_e is set as 0.0006, sigma_T is set as 0.06, and c is set as '
+                '(-0.12, 0.12)" (for HA3C; TD3 and TD7 keep theirs)'),
 ]
 
 
 def env_overrides(preset: str, env_id: str | None) -> dict:
     """The env-specific values a preset gets on env_id (empty for most pairs)."""
+    from .envs import resolve_env_id
     values: dict = {}
     if env_id is None:
         return values
-    name = env_id.split("/")[-1]
+    real = resolve_env_id(env_id)
+    name = real.split("/")[-1]
     for o in ENV_OVERRIDES:
-        if name.startswith(o["prefix"]) and FAMILY[preset] in o["families"]:
+        if (real if "/" in o["prefix"] else name).startswith(o["prefix"]) and FAMILY[preset] in o["families"]:
             values.update(o["values"])
     return values
 

@@ -32,7 +32,8 @@ import torch
 from . import model_io, results
 from .agent import build_agent
 from .config import PRESETS, Config, env_overrides
-from .envs import ActionScaler, env_version, get_env_state, make_env, set_env_state
+from .envs import (ActionScaler, env_version, get_env_state, make_env, max_episode_steps, resolve_env_id, set_env_state,
+                   suite)
 from .history import RollingWindow
 from .policy_checkpoints import CheckpointTracker
 from .replay import KOrderReplay
@@ -64,6 +65,7 @@ class Trainer:
         if self.steps <= 0:
             raise ValueError(f"steps={self.steps} must be a positive number of environment steps")
         self.device = model_io.pick_device(self.device)
+        self.env_id = resolve_env_id(self.env_id)               # dmc:walker-run -> dm_control/walker-run-v0
         self.env, self.eval_env = make_env(self.env_id), make_env(self.env_id)
         self.scaler = ActionScaler(self.env.action_space)
         d, A = self.env.observation_space.shape[0], self.env.action_space.shape[0]
@@ -260,10 +262,9 @@ class Trainer:
 
     # --------------------------------------------------------------- results
     def info(self, final: bool) -> dict:
-        spec = self.env.spec
         return {
             "preset": self.preset, "env_id": self.env_id, "env_version": env_version(self.env),
-            "env_max_episode_steps": spec.max_episode_steps if spec else None,
+            "env_suite": suite(self.env_id), "env_max_episode_steps": max_episode_steps(self.env),
             "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t, "finished": final,
             "stopped": self.stopped, "budget": self.budget, "config": self.cfg.to_dict(),
             "env_overrides": env_overrides(self.preset, self.env_id) if self.preset in PRESETS else None,

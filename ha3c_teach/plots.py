@@ -17,7 +17,8 @@ from .results import find_runs
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 COLORS = {"ha3c": "tab:red", "no_aug": "tab:blue", "copy_aug": "tab:purple", "concat_aug": "tab:brown",
           "td7": "tab:green", "td3": "tab:gray"}
-PAPER_NAMES = {"ha3c": "HA3C", "td7": "TD7", "td3": "TD3"}
+PAPER_NAMES = {"ha3c": "HA3C", "td7": "TD7", "td3": "TD3", "no_aug": "No Aug."}
+PAPER_METRIC = "average highest return"        # every table's metric (docs/decisions.md D18)
 
 
 def figure_dir() -> Path:
@@ -69,10 +70,41 @@ def paper_numbers(env: str, step: str = "300K", table: str = "1") -> dict:
     return {r["algorithm"]: (r["mean"], r["std"]) for r in t["rows"] if r["env"] == env and r["step"] == step}
 
 
+def paper_reference(env_id: str) -> dict | None:
+    """Where the paper reports an env id (docs/decisions.md D27): {"table", "env" (the table's
+    name for it), "steps" (its time steps, earliest first), "version" (what the paper ran)},
+    or None.  MuJoCo ids -> Table 1 (the paper ran -v4), BipedalWalker(-Hardcore)-v3 -> Table 6
+    (one number per env at the end of its runs; the paper does not give the step),
+    dm_control/<domain>-<task>-v0 and dmc:<domain>-<task> -> Table 7 (400K and 1M)."""
+    import re
+    from .envs import DMC_NAMESPACE, resolve_env_id
+    real = resolve_env_id(env_id)
+    base = re.sub(r"-v\d+$", "", real.split("/")[-1])
+    if real.startswith(DMC_NAMESPACE):
+        table, env, version = "7", base, "DeepMind Control suite"
+    elif base.startswith("BipedalWalker"):
+        table, env, version = "6", "BipedalWalker-hardcore" if base == "BipedalWalkerHardcore" else base, "env version not stated"
+    else:
+        table, env, version = "1", base, "the -v4 envs"
+    t = next(t for t in paper_results()["tables"] if t["table"] == table)
+    steps = list(dict.fromkeys(r["step"] for r in t["rows"] if r["env"] == env))
+    if not steps:
+        return None
+    steps.sort(key=lambda s: float("inf") if s == "final" else float(s[:-1]) * (1e6 if s[-1] == "M" else 1e3))
+    return {"table": table, "env": env, "steps": steps, "version": version}
+
+
+def paper_label(algorithm: str, ref: dict, step: str) -> str:
+    """E.g. 'paper HA3C, Table 7, average highest return at 400K steps: 713'-style text (without the number)."""
+    when = "at the end of its runs (step not stated)" if step == "final" else f"at {step} steps"
+    return f"paper {algorithm}, Table {ref['table']}, {PAPER_METRIC} {when}"
+
+
 def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_env: str | None = None,
-                         level: float = 0.95):
-    """Mean evaluation return per preset with a `level` CI band; the paper's 300K
-    numbers (Table 1) as dashed marks at the right edge, where the env matches."""
+                         level: float = 0.95, paper_table: str = "1", paper_step: str = "300K"):
+    """Mean evaluation return per preset with a `level` CI band; the paper's numbers for
+    `paper_env` (Table `paper_table` at `paper_step`; by default Table 1 at 300K) as dashed
+    marks at the right edge, labelled with the table, metric and time step."""
     import matplotlib.pyplot as plt
     ax = ax or plt.subplots(figsize=(7, 4))[1]
     for preset, g in sorted(groups.items()):
@@ -81,13 +113,14 @@ def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_
         ax.plot(g["steps"], mean, color=c, label=f"{preset} (n={len(g['seeds'])} seeds)")
         ax.fill_between(g["steps"], mean - half, mean + half, color=c, alpha=0.2)
     if paper_env:
-        ref = paper_numbers(paper_env)
+        ref = paper_numbers(paper_env, step=paper_step, table=paper_table)
         for preset in groups:
             if PAPER_NAMES.get(preset) in ref:
                 m, _ = ref[PAPER_NAMES[preset]]
+                label = paper_label(PAPER_NAMES[preset], {"table": paper_table}, paper_step)
                 ax.axhline(m, color=COLORS.get(preset), ls="--", lw=1)
-                ax.annotate(f"paper {PAPER_NAMES[preset]} @300K: {m:.0f}", (1.0, m), xycoords=("axes fraction", "data"),
-                            ha="right", va="bottom", fontsize=8, color=COLORS.get(preset))
+                ax.annotate(f"{label}: {m:.0f}", (1.0, m), xycoords=("axes fraction", "data"),
+                            ha="right", va="bottom", fontsize=7, color=COLORS.get(preset))
     ax.set_xlabel("environment steps")
     ax.set_ylabel("evaluation return")
     ax.set_title(title or "learning curves")
@@ -107,8 +140,12 @@ def plot_runs_to_file(paths, out: Path) -> None:
     for ax, env in zip(axes[0], envs):
         groups = group_runs(runs, env)
         steps = max(int(g["steps"][-1]) for g in groups.values())
-        plot_learning_curves(groups, ax, title=f"{env}, {steps // 1000}K steps (95% CI over seeds)",
-                             paper_env=env.split("-")[0])
+        ref = paper_reference(env)
+        title = f"{env}, {steps // 1000}K steps (95% CI over seeds)"
+        if ref is not None:
+            title += f"\nagainst the paper's Table {ref['table']}: {ref['env']}, {ref['version']}"
+        plot_learning_curves(groups, ax, title=title, paper_env=ref and ref["env"],
+                             paper_table=ref["table"] if ref else "1", paper_step=ref["steps"][0] if ref else "300K")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

@@ -20,7 +20,8 @@ from pathlib import Path
 
 EVAL_COLUMNS = ["step", "return_mean", "return_std", "return_min", "return_max", "best_return_mean",
                 "training_steps", "wall_s"]
-PACKAGES = ("torch", "gymnasium", "mujoco", "numpy", "ha3c_teach")
+# The optional suites' packages are None where they are not installed.
+PACKAGES = ("torch", "gymnasium", "mujoco", "numpy", "ha3c_teach", "box2d", "dm_control", "shimmy")
 
 
 def package_versions() -> dict:
