@@ -159,3 +159,44 @@ def test_runners_are_deterministic():
     np.testing.assert_array_equal(r1["history"], r2["history"])
     np.testing.assert_array_equal(polynomial.fit_gd(polynomial.collect(10, 2), False)["w"],
                                   polynomial.fit_gd(polynomial.collect(10, 2), False)["w"])
+
+
+def test_grid_snaps_every_candidate_and_the_result():
+    res = fib.train_cem(6, history=False, seed=0, iterations=8, grid=0.25)
+    assert np.all(np.mod(res.weights, 0.25) == 0)
+    assert len(res.curve) == len(res.elite_mean) == len(res.distance) == 8
+    assert all(e <= b for e, b in zip(res.elite_mean, res.curve))       # the elites' mean never beats the best
+    np.testing.assert_array_equal(fib.snap(np.array([1.6, 0.1]), 0.5), [1.5, 0.0])
+
+
+def test_simplicity_prior_finds_the_exact_rule_for_a_and_only_finite_precision_for_b():
+    for seed in range(3):
+        a = fib.train_occam(10, history=True, seed=seed)
+        assert a.solved and a.grid == 1.0
+        np.testing.assert_array_equal(a.weights, [1.0, 1.0])
+        assert fib.longest_walk(a.weights, True) == fib.MAX_ORDER            # every order the env can hold
+        b = fib.train_occam(10, history=False, seed=seed)
+        assert b.solved and b.grid < 1.0 and b.weights[0] != fib.PHI
+        assert 10 <= fib.longest_walk(b.weights, False) < fib.MAX_ORDER     # walks its training order, not every order
+
+
+def test_longest_walk_follows_the_tolerance():
+    # B with weight w walks to the end exactly while |w - phi| < 1 / (2 l_j) at every item it must guess.
+    for p in range(1, 9):
+        w = round(fib.PHI, p)
+        predicted = max(i for i in range(2, fib.MAX_ORDER + 1)
+                        if all(abs(w - fib.PHI) < fib.tolerance(j) for j in range(1, i)))
+        assert fib.longest_walk(np.array([w]), False) == predicted
+    assert fib.longest_walk(np.array([1.5]), False) < fib.longest_walk(np.array([1.625]), False)
+    assert fib.tolerance(5) == 1 / 16
+
+
+def test_the_second_sliver_walks_by_retrying_from_the_window_l_l():
+    # w1 + w2 = phi: the first guess at an item is often wrong; the agent stays, the window becomes (l, l), and the
+    # retry guesses round(phi * l), right.  It needs the time limit's room for a second guess.
+    w = np.array([0.5, fib.PHI - 0.5])
+    steps = fib.episode_trace(fib.FibonacciEnv(10), w, history=True)
+    retries = [s for s in steps if s["input"][0] == s["input"][1]]
+    assert retries and all(s["right"] for s in retries)
+    assert sum(s["right"] for s in steps) == 9
+    assert fib.play(fib.FibonacciEnv(10, max_steps=9), w, history=True) < 9       # no room for retries: it fails

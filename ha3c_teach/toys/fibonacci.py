@@ -23,12 +23,21 @@ class.
 Learning from the reward alone: the cross-entropy method (CEM), a policy search
 that samples weight vectors from a Gaussian, plays one episode with each, and
 refits the Gaussian to the best-returning ones.  It reads nothing but the
-returns; it never sees the correct next item.
+returns; it never sees the correct next item.  The input scaling above therefore
+changes nothing for CEM: it only compares returns, and the map w -> return is the
+same with or without the scaling.  (It would matter to a gradient learner that
+regresses onto the next item.)
+
+A simplicity prior (`train_cem(..., grid=h)`): every candidate is snapped to the
+grid of multiples of h before it plays, so the learner can only express weights
+of finite precision h.  A's exact rule (1, 1) lies on every grid h = 1/n; B's
+exact weight phi is irrational and lies on none, so a snapped B walks only as far
+as its precision allows (`longest_walk`, `tolerance`).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
@@ -37,6 +46,7 @@ from .window import two_state_window
 
 
 MAX_ORDER = 75   # l_75 < 2^53: every item is exact in float64
+PHI = (1 + math.sqrt(5)) / 2
 
 
 def fibonacci(order: int) -> list[int]:
@@ -109,29 +119,121 @@ def play(env: FibonacciEnv, w: np.ndarray, history: bool) -> float:
     return total
 
 
+def episode_trace(env: FibonacciEnv, w: np.ndarray, history: bool) -> list[dict]:
+    """The steps of one episode of `play`: for each step the input (s_{t-1}, s_t) (A) or s_t (B),
+    the guess, whether it was right, and the item the agent stands on afterwards."""
+    obs, _ = env.reset()
+    prev, s_t = 0.0, float(obs[0])
+    steps, done = [], False
+    while not done:
+        x, scale = policy_inputs(prev, s_t, history)
+        a = max(0, round(scale * float(np.dot(w, x))))
+        obs, r, term, trunc, _ = env.step(a)
+        steps.append({"input": (prev, s_t) if history else (s_t,), "guess": a, "right": r == 1.0,
+                      "now_at": float(obs[0])})
+        done = term or trunc
+        prev, s_t = s_t, float(obs[0])
+    return steps
+
+
+def exact_weights(history: bool) -> np.ndarray:
+    """The exact relation: (1, 1) on (s_{t-1}, s_t) for A, phi on s_t for B."""
+    return np.array([1.0, 1.0]) if history else np.array([PHI])
+
+
+def snap(w: np.ndarray, grid: float | None) -> np.ndarray:
+    """w on the grid of multiples of `grid` (unchanged when grid is None)."""
+    return np.asarray(w, dtype=np.float64) if grid is None else np.round(np.asarray(w) / grid) * grid
+
+
 @dataclass
 class CEMResult:
     weights: np.ndarray
-    curve: list          # best return per iteration
+    curve: list                                          # best return in the population, per iteration
+    elite_mean: list = field(default_factory=list)       # mean return of the elites, per iteration
+    distance: list = field(default_factory=list)         # max |mean - exact weights| after each iteration
 
 
 def train_cem(order: int, history: bool, seed: int, iterations: int = 60, population: int = 64,
-              elite: int = 8, init_std: float = 1.0) -> CEMResult:
-    """Cross-entropy method on the weights of policy A (history=True) or B (False)."""
+              elite: int = 8, init_std: float = 1.0, grid: float | None = None,
+              init_mean: np.ndarray | None = None) -> CEMResult:
+    """Cross-entropy method on the weights of policy A (history=True) or B (False).
+
+    grid=h restricts the weights to precision h: each candidate is snapped to multiples of
+    h before it plays, the Gaussian is refitted to the snapped elites, and its std is kept
+    at h/2 or more so that the search still tries the neighbouring grid points once the
+    elites agree; the returned weights are snapped too.  init_mean (default 0) is where the
+    search starts."""
     rng = np.random.default_rng(seed)
     dim = 2 if history else 1
-    mean, std = np.zeros(dim), np.full(dim, init_std)
+    mean = np.zeros(dim) if init_mean is None else np.asarray(init_mean, dtype=np.float64).copy()
+    std = np.full(dim, init_std)
     env = FibonacciEnv(order)
-    curve = []
+    exact = exact_weights(history)
+    curve, elite_mean, distance = [], [], []
     for _ in range(iterations):
-        ws = mean + std * rng.standard_normal((population, dim))
+        ws = snap(mean + std * rng.standard_normal((population, dim)), grid)
         returns = np.array([play(env, w, history) for w in ws])
         # Stable sort with random tie-breaking: many candidates may share the best return.
         order_ = np.lexsort((rng.random(population), -returns))
         elites = ws[order_[:elite]]
         mean, std = elites.mean(0), elites.std(0) + 1e-12
+        if grid is not None:
+            std = np.maximum(std, grid / 2)
         curve.append(float(returns.max()))
-    return CEMResult(weights=mean, curve=curve)
+        elite_mean.append(float(returns[order_[:elite]].mean()))
+        distance.append(float(np.abs(snap(mean, grid) - exact).max()))
+    return CEMResult(weights=snap(mean, grid), curve=curve, elite_mean=elite_mean, distance=distance)
+
+
+@dataclass
+class OccamResult:
+    weights: np.ndarray
+    grid: float              # the coarsest grid on which the training sequence was walked (or the finest tried)
+    solved: bool             # whether any grid walked the training sequence to its end
+    levels: list             # (grid, CEMResult) for every grid tried, coarsest first
+
+
+def train_occam(order: int, history: bool, seed: int, max_bits: int = 30, iterations: int = 20,
+                **cem_kwargs) -> OccamResult:
+    """A learner with a simplicity prior: the coarsest weights that walk the training sequence.
+
+    CEM on the grid h = 1 first, then h = 1/2, 1/4, ..., 2^-max_bits, each level starting
+    from the previous level's weights (with std = the previous grid); it stops at the
+    first grid whose weights earn the full training return.  Like `train_cem` it reads
+    only returns."""
+    levels, mean, std = [], None, cem_kwargs.pop("init_std", 1.0)
+    for bits in range(max_bits + 1):
+        h = 2.0 ** -bits
+        res = train_cem(order, history, seed=seed, iterations=iterations, grid=h, init_mean=mean, init_std=std,
+                        **cem_kwargs)
+        levels.append((h, res))
+        if walks(res.weights, history, order):
+            return OccamResult(weights=res.weights, grid=h, solved=True, levels=levels)
+        mean, std = res.weights, h
+    return OccamResult(weights=levels[-1][1].weights, grid=levels[-1][0], solved=False, levels=levels)
+
+
+def tolerance(order: int) -> float:
+    """1 / (2 l_order): how far B's weight may be from phi and still guess the item after l_order
+    (B is right at item l when |w - phi| * l < 1/2, up to the tiny |phi l - l'|)."""
+    return 1.0 / (2 * fibonacci(order)[order])
+
+
+def walks(w: np.ndarray, history: bool, order: int) -> bool:
+    """Whether the policy walks the order-`order` sequence to its end (return order - 1)."""
+    return play(FibonacciEnv(order), np.asarray(w, dtype=np.float64), history) == order - 1
+
+
+def longest_walk(w: np.ndarray, history: bool, max_order: int = MAX_ORDER) -> int:
+    """The largest order j such that the policy walks every sequence of order 2..j to its end
+    (1 if it fails already on order 2; max_order if it never fails up to there)."""
+    longest = 1
+    for j in range(2, max_order + 1):
+        if not walks(w, history, j):
+            break
+        longest = j
+    return longest
 
 
 def generalisation_table(train_orders=(5, 10, 15), test_orders=(5, 10, 15, 20, 30, 40), seeds=range(5),
@@ -170,10 +272,9 @@ def format_table(result: dict) -> str:
 
 def weight_error(result: dict) -> dict:
     """Distance of the learned weights from the exact relation: |w - (1, 1)| for A, |w - phi| for B."""
-    phi = (1 + math.sqrt(5)) / 2
     out = {}
     for (name, tr, seed), w in result["weights"].items():
-        exact = np.array([1.0, 1.0]) if name == "A" else np.array([phi])
+        exact = exact_weights(name == "A")
         out.setdefault((name, tr), []).append(float(np.abs(w - exact).max()))
     return out
 
