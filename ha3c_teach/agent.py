@@ -79,6 +79,12 @@ class HA3C:
         else:
             self.encoder = self.fixed_encoder = self.fixed_encoder_target = self.checkpoint_encoder = None
 
+        # Copies that no optimiser trains never need gradients (the fixed encoder's g is on the
+        # actor's loss path: the gradient flows through it to the action, not into it).
+        for net in (self.actor_target, self.critic_target, self.checkpoint_actor, self.fixed_encoder,
+                    self.fixed_encoder_target, self.checkpoint_encoder):
+            if net is not None:
+                net.requires_grad_(False)
         # Opt-in bf16 autocast for the forward passes (CPUs with AMX, GPUs); losses stay fp32.
         self.autocast = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16")
         # Value clipping (eq. 3): bounds in use, and the running extremes of the targets.
@@ -175,27 +181,16 @@ class HA3C:
         self.training_steps += 1
         info = {}
         if c.encoder:                                          # eq. 1
-            loss = self.encoder_loss(window, action, next_window)
-            self.encoder_opt.zero_grad(set_to_none=True)
-            loss.backward()
-            self.encoder_opt.step()
-            info["encoder_loss"] = loss.item()
+            info["encoder_loss"] = self.optimizer_step(self.encoder_opt, self.encoder_loss(window, action, next_window))
 
         target = self.td_target(reward, next_window, not_done)    # eq. 3
         loss, td, zs = self.critic_loss(window, action, target)
-        self.critic_opt.zero_grad(set_to_none=True)
-        loss.backward()
-        self.critic_opt.step()
-        info["critic_loss"] = loss.item()
+        info["critic_loss"] = self.optimizer_step(self.critic_opt, loss)
         info["priority"] = lap_priority(td.float(), c.min_priority, c.alpha)     # LAP
 
         actor_updated = self.training_steps % c.policy_freq == 0
         if actor_updated:                                     # eq. 4, every t_pol steps
-            loss = self.actor_loss(window, zs)
-            self.actor_opt.zero_grad(set_to_none=True)
-            loss.backward()
-            self.actor_opt.step()
-            info["actor_loss"] = loss.item()
+            info["actor_loss"] = self.optimizer_step(self.actor_opt, self.actor_loss(window, zs))
         info["actor_updated"] = actor_updated
 
         if c.target_update == "hard":                         # eq. 5, every t_tar steps
@@ -207,6 +202,18 @@ class HA3C:
             if actor_updated:
                 self.soft_update_targets()
         return info
+
+    @staticmethod
+    def optimizer_step(opt: torch.optim.Optimizer, loss: torch.Tensor) -> float:
+        """One gradient step of `opt` on `loss`.  The backward pass computes the gradients of
+        `opt`'s own parameters only (`inputs=`): the actor's loss runs through the critic and
+        g, whose gradients the actor step would discard anyway (the next critic step starts
+        from zeroed gradients), so they are not computed (README, speed)."""
+        params = [p for group in opt.param_groups for p in group["params"]]
+        opt.zero_grad(set_to_none=True)
+        loss.backward(inputs=params)
+        opt.step()
+        return loss.item()
 
     def train_step(self, replay) -> dict:
         """Sample a batch, update, write priorities back (and reset the max at target updates)."""

@@ -101,8 +101,18 @@ class CNNHistory(History):
         return window[:, :-1]                                           # (B, k-1, d) = s_{k-1,t-1}
 
     def feature_map(self, past: torch.Tensor) -> torch.Tensor:
-        """(B, k-1, d) -> (B, C, k-3): one feature per kernel position in time."""
-        return self.conv(past.unsqueeze(1)).squeeze(-1)
+        """(B, k-1, d) -> (B, C, k-3): one feature per kernel position in time.
+
+        The Conv2d with a (3, d) kernel spans the whole state axis, so it is one matmul: each
+        run of 3 consecutive states, flattened, times the C flattened kernels.  Same numbers
+        as `self.conv(past.unsqueeze(1)).squeeze(-1)` (tests/test_history_branches.py), in
+        one kernel call instead of a convolution, which is slow on CPUs at these sizes."""
+        B, _, d = past.shape
+        runs = past.unfold(1, CONV_KERNEL, 1)                           # (B, k-3, d, 3): run j = states j..j+2
+        runs = runs.transpose(2, 3).reshape(B, -1, CONV_KERNEL * d)     # (B, k-3, 3d), kernel row-major
+        kernels = self.conv.weight.reshape(self.conv.out_channels, -1)  # (C, 1, 3, d) -> (C, 3d)
+        h = torch.addmm(self.conv.bias, runs.reshape(-1, CONV_KERNEL * d), kernels.t())   # (B*(k-3), C)
+        return h.view(B, -1, self.conv.out_channels).transpose(1, 2)    # (B, C, k-3)
 
     def compress_past(self, past: torch.Tensor) -> torch.Tensor:
         h = self.feature_map(past)                                      # (B, C, k-3)
@@ -287,8 +297,24 @@ class TwinLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() == 2:                                                   # shared input: (B, in)
-            return torch.matmul(x, self.weight.transpose(1, 2)) + self.bias
+            return self._shared(x, self.weight) + self.bias
         return torch.baddbmm(self.bias, x, self.weight.transpose(1, 2))    # (2, B, in) -> (2, B, out)
+
+    @staticmethod
+    def _shared(x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+        """x (B, i) times both heads' weight (2, o, i) as one (B, i) @ (i, 2o) matmul -> (2, B, o)."""
+        two, o, i = weight.shape
+        y = x @ weight.reshape(two * o, i).t()                             # (B, 2o)
+        return y.view(-1, two, o).transpose(0, 1)                          # (2, B, o)
+
+    def forward_split(self, shared: torch.Tensor, own: torch.Tensor) -> torch.Tensor:
+        """forward(cat([shared expanded to both heads, own], -1)) without building that input:
+        shared (B, S) is the same for both heads, own (2, B, i - S) is each head's.  The shared
+        part is one matmul for both heads, and when it needs no gradient (z^{s,a}, z^s from the
+        fixed encoder in the critic's loss) its input gradient is not computed.  -> (2, B, out)."""
+        S = shared.shape[-1]
+        y = self._shared(shared, self.weight[:, :, :S]) + self.bias            # (2, B, out)
+        return torch.baddbmm(y, own, self.weight[:, :, S:].transpose(1, 2))
 
 
 class Critic(nn.Module):
@@ -318,8 +344,8 @@ class Critic(nn.Module):
         sa = torch.cat([s_t, action], dim=-1)                                  # (B, d + A)
         if self.uses_z:
             x = avg_l1_norm(self.layers[0](sa))                                # (2, B, 256)
-            emb = torch.cat([zsa, zs], dim=-1).expand(2, -1, -1)              # (2, B, 2Z), shared
-            x = F.elu(self.layers[1](torch.cat([emb, x], dim=-1)))
+            emb = torch.cat([zsa, zs], dim=-1)                                 # (B, 2Z), the same for both heads
+            x = F.elu(self.layers[1].forward_split(emb, x))                    # layer 1 on [emb, x]: (2, B, 256)
             x = F.elu(self.layers[2](x))
             q = self.layers[3](x)                                              # (2, B, 1)
         else:

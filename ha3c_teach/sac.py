@@ -102,31 +102,24 @@ class SACAgent(HA3C):
         return -(self.log_entropy_coef * (log_pi.detach() + self.target_entropy)).mean()
 
     # ----------------------------------------------------------------- update
-    @staticmethod
-    def _step(opt, loss) -> float:
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        return loss.item()
-
     def _update(self, batch) -> dict:
         window, action, reward, next_window, not_done = batch
         c = self.cfg
         self.training_steps += 1
         info = {"entropy_coef": self.entropy_coef.item()}   # the alpha_ent this update's losses use
         if c.encoder:                                          # eq. 1
-            info["encoder_loss"] = self._step(self.encoder_opt, self.encoder_loss(window, action, next_window))
+            info["encoder_loss"] = self.optimizer_step(self.encoder_opt, self.encoder_loss(window, action, next_window))
 
         target = self.td_target(reward, next_window, not_done)
         loss, td, zs = self.critic_loss(window, action, target)
-        info["critic_loss"] = self._step(self.critic_opt, loss)
+        info["critic_loss"] = self.optimizer_step(self.critic_opt, loss)
         info["priority"] = lap_priority(td.float(), c.min_priority, c.alpha)
 
         actor_updated = self.training_steps % c.policy_freq == 0
         if actor_updated:                                     # actor, then alpha_ent from the same sample
             loss, log_pi = self.actor_loss(window, zs)
-            info["actor_loss"] = self._step(self.actor_opt, loss)
-            info["entropy_loss"] = self._step(self.entropy_opt, self.entropy_loss(log_pi))
+            info["actor_loss"] = self.optimizer_step(self.actor_opt, loss)
+            info["entropy_loss"] = self.optimizer_step(self.entropy_opt, self.entropy_loss(log_pi))
         info["actor_updated"] = actor_updated
 
         if c.target_update == "hard":                         # TD7: every t_tar steps, with the encoders
