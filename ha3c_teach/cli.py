@@ -29,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train an agent on a Gymnasium env and write a run folder")
-    t.add_argument("--algo", default=None, help=f"preset: {', '.join(PRESETS)} (default ha3c)")
+    t.add_argument("--algo", default=None, help=f"preset: {', '.join(PRESETS)} (default ha3c); or a peer run from "
+                   "Stable-Baselines3 (extra sb3): sb3:sac, sb3:td3, sb3:tqc, sb3:crossq")
     t.add_argument("--env", default=None, help="Gymnasium env id with bounded Box actions (default Hopper-v4): MuJoCo "
                    "(Hopper-v5, ...), Box2D (BipedalWalkerHardcore-v3, extra box2d), DeepMind Control "
                    "(dm_control/walker-run-v0 or dmc:walker-run, extra dmc)")
@@ -49,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--save-states", type=int, default=5000,
                    help="visited states to subsample into visited_states.npz (default 5000; 0: none)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--tensorboard", type=Path, default=None, metavar="DIR", help="log losses, returns, update rate and "
+                   "value-clip bounds per training step to DIR for TensorBoard (extra tensorboard)")
     t.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
     _add_config_options(t)
 
@@ -72,6 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("runs", type=Path, nargs="+", help="run folders or folders holding them")
     pl.add_argument("--out", type=Path, default=Path("learning_curves.png"))
     pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+
+    from . import report, sweep
+    sweep.add_parser(sub, _add_config_options)
+    report.add_parser(sub)
     return p
 
 
@@ -101,13 +108,16 @@ def cmd_train(args) -> int:
     from .model_io import load_state, pick_device
     _set_threads(args.threads)
     pick_device(args.device)                                   # refuse an unusable device before any work
+    if (args.algo or "").startswith("sb3:"):                   # a peer from Stable-Baselines3 (peers.py)
+        from .peers import cmd_train_peer
+        return cmd_train_peer(args)
     for flag, value in (("--save-every", args.save_every), ("--save-states", args.save_states)):
         if value < 0:
             raise ValueError(f"{flag} {value} must be >= 0")
     overrides = {f.name: getattr(args, f.name) for f in fields(Config)}
     command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     common = dict(progress=not args.no_progress, save_states=args.save_states, save_every=args.save_every,
-                  handle_signals=True, device=args.device)
+                  handle_signals=True, device=args.device, tensorboard=args.tensorboard)
     if args.resume is not None:
         saved = load_state(args.resume / "state.pt")
         given = {"env": (args.env and resolve_env_id(args.env), saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
@@ -184,11 +194,22 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import cmd_sweep
+    return cmd_sweep(args)
+
+
+def cmd_report(args) -> int:
+    from .report import cmd_report
+    return cmd_report(args)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info}[args.command](args)
+        return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info,
+                "sweep": cmd_sweep, "report": cmd_report}[args.command](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -29,10 +29,9 @@ DMC_NAMESPACE = "dm_control/"
 DMC_SHORT = "dmc:"
 # How to get each optional suite (pyproject.toml's extras; scripts/setup.sh installs both).
 INSTALL = {
-    "box2d": 'Box2D is not installed: pip install swig, then pip install "ha3c_teach[box2d]" '
-             '(in a checkout: pip install -e ".[box2d]", or bash scripts/setup.sh)',
-    "dmc": 'the DeepMind Control suite is not installed: pip install "ha3c_teach[dmc]" '
-           '(in a checkout: pip install -e ".[dmc]", or bash scripts/setup.sh)',
+    "box2d": 'pip install swig, then pip install "ha3c_teach[box2d]" (in a checkout: pip install -e ".[box2d]", '
+             'or bash scripts/setup.sh)',
+    "dmc": 'pip install "ha3c_teach[dmc]" (in a checkout: pip install -e ".[dmc]", or bash scripts/setup.sh)',
 }
 
 
@@ -74,7 +73,8 @@ def _register_dmc(env_id: str) -> None:
             import dm_control.suite  # noqa: F401
             import shimmy
     except ImportError:
-        raise EnvError(f"env {env_id!r} needs dm_control and shimmy: {INSTALL['dmc']}") from None
+        raise EnvError(f"env {env_id!r} needs the DeepMind Control suite (dm_control, shimmy), which is not "
+                       f"installed: {INSTALL['dmc']}") from None
     gym.register_envs(shimmy)
     _dmc_registered = True
 
@@ -91,7 +91,7 @@ def make_env(env_id: str, **kwargs) -> gym.Env:
             env = gym.make(real, **kwargs)
     except gym.error.DependencyNotInstalled as e:
         if kind == "box2d":
-            raise EnvError(f"env {env_id!r} needs {INSTALL['box2d']}") from None
+            raise EnvError(f"env {env_id!r} needs Box2D, which is not installed: {INSTALL['box2d']}") from None
         raise EnvError(f"env {env_id!r} needs a package that is not installed: {e}") from None
     except gym.error.Error as e:
         hint = " (DeepMind Control ids are dm_control/<domain>-<task>-v0 or dmc:<domain>-<task>)" if kind == "dmc" else ""

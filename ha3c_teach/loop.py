@@ -60,6 +60,7 @@ class Trainer:
     save_every: int = 10_000
     handle_signals: bool = False
     evaluations: list = field(default_factory=list)
+    tensorboard: str | Path | None = None       # a folder: TensorBoard scalars per training step (tblog.py)
 
     def __post_init__(self):
         if self.steps <= 0:
@@ -84,6 +85,7 @@ class Trainer:
         self.obs = None
         self.ep_return, self.ep_steps, self.last_return = 0.0, 0, float("nan")
         self._stop_requested, self.stopped, self._last_save = False, None, 0
+        self._tb = None
         self._t0 = time.perf_counter()
         self.commit = results.git_commit()          # the code this process runs, taken at the start
 
@@ -110,6 +112,8 @@ class Trainer:
             raise NonFiniteLoss(f"non-finite loss at training step {self.agent.training_steps} "
                                 f"(critic {info['critic_loss']}, encoder {info.get('encoder_loss')}); the last good "
                                 "state is kept; try smaller learning rates")
+        if self._tb is not None:
+            self._tb.training_step(self.agent, info)
 
     def request_stop(self, *_) -> None:
         """Ask the loop to save a resumable state at the next safe point and return
@@ -146,6 +150,8 @@ class Trainer:
             if self.t > cfg.start_steps:
                 self.allow_train = True
             self.last_return = self.ep_return
+            if self._tb is not None:
+                self._tb.episode(self.t, self.ep_return)
             self._start_episode()
         self.eval_due = self.t % cfg.eval_freq == 0
 
@@ -167,6 +173,9 @@ class Trainer:
         bar = tqdm(total=self.steps, initial=self.t, disable=not self.progress, desc=f"{self.preset} {self.env_id}",
                    unit="step", mininterval=2.0)
         last_updates, last_time = self.agent.training_steps, time.perf_counter()
+        if self.tensorboard is not None and self._tb is None:
+            from .tblog import TensorBoardLog
+            self._tb = TensorBoardLog(self.tensorboard, purge_step=self.agent.training_steps)
         try:
             while True:
                 if self.pending_updates > 0:                 # a burst at an episode end, or one step's update
@@ -179,6 +188,8 @@ class Trainer:
                     ups = (self.agent.training_steps - last_updates) / max(now - last_time, 1e-9)
                     last_updates, last_time = self.agent.training_steps, now
                     bar.set_postfix(eval=f"{row['return_mean']:.0f}", ret=f"{self.last_return:.0f}", upd_s=f"{ups:.0f}")
+                    if self._tb is not None:
+                        self._tb.evaluation(row, ups)
                     if self.out is not None:
                         self.write(final=False)
                 elif self.t >= self.steps:
@@ -201,6 +212,8 @@ class Trainer:
             raise
         finally:
             bar.close()
+            if self._tb is not None:
+                self._tb.flush()
             for sig, h in old_handlers.items():
                 signal.signal(sig, h)
         self.wall_s += time.perf_counter() - self._t0

@@ -46,15 +46,8 @@ def group_runs(runs: list[dict], env_id: str | None = None) -> dict:
     return out
 
 
-def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Mean over axis 0 and the half-width of its Student-t confidence interval."""
-    from scipy import stats
-    n = x.shape[0]
-    mean = x.mean(0)
-    if n < 2:
-        return mean, np.zeros_like(mean)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * x.std(0, ddof=1) / np.sqrt(n)
-    return mean, half
+# Every confidence interval comes from report.py (docs/decisions.md D30); these names stay for callers of plots.
+from .report import difference_ci, mean_ci  # noqa: E402,F401
 
 
 def paper_results() -> dict:
@@ -150,13 +143,3 @@ def plot_runs_to_file(paths, out: Path) -> None:
     fig.savefig(out, dpi=120)
     plt.close(fig)
 
-
-def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
-    """Mean of a - b and its Welch confidence interval (independent seeds): (diff, low, high)."""
-    from scipy import stats
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
-    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
-    half = stats.t.ppf(0.5 + level / 2, dof) * np.sqrt(va + vb)
-    diff = a.mean() - b.mean()
-    return float(diff), float(diff - half), float(diff + half)
