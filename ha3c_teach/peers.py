@@ -1,0 +1,267 @@
+"""The paper's peers (Table 1: SAC, TQC; H.5: CrossQ; and TD3), not reimplemented: run from
+Stable-Baselines3 and sb3-contrib through this package's conventions.
+
+    python -m ha3c_teach train --algo sb3:sac --env Hopper-v4 --steps 300000 --seed 0 --out runs/sac_s0
+
+The same env construction (`envs.make_env`), the same seed (the first reset of the
+training env, the library's RNGs), an evaluation at step 0 and every `eval_freq` steps
+over `eval_episodes` deterministic episodes on a second env, and the same
+`evaluations.csv` and `run.json` as `train` writes for a preset (docs/decisions.md D29).
+The hyper-parameters are rl-baselines3-zoo's tuned values for MuJoCo where it gives
+any, else the library's defaults; `run.json` states every one of them.
+
+Optional extra: ``pip install 'ha3c_teach[sb3]'``.
+"""
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import math
+import signal
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from . import results
+from .config import SMALL_BUDGET, Config
+
+ZOO = "rl-baselines3-zoo (DLR-RM/rl-baselines3-zoo), hyperparams/{}.yml, its MuJoCo entries"
+# Each peer: where it lives and the values rl-baselines3-zoo tunes for MuJoCo (the rest: library defaults).
+PEERS: dict[str, dict] = {
+    "sb3:sac": dict(module="stable_baselines3", cls="SAC", package="stable-baselines3",
+                    zoo=dict(learning_starts=10_000), source=ZOO.format("sac")),
+    "sb3:td3": dict(module="stable_baselines3", cls="TD3", package="stable-baselines3",
+                    zoo=dict(learning_starts=10_000, learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1,
+                             action_noise={"type": "normal", "std": 0.1}, policy_kwargs={"net_arch": [400, 300]}),
+                    source=ZOO.format("td3")),
+    "sb3:tqc": dict(module="sb3_contrib", cls="TQC", package="sb3-contrib",
+                    zoo=dict(learning_starts=10_000), source=ZOO.format("tqc")),
+    "sb3:crossq": dict(module="sb3_contrib", cls="CrossQ", package="sb3-contrib",
+                       zoo=dict(learning_starts=5_000, learning_rate=1e-3, buffer_size=1_000_000, policy_delay=3,
+                                policy_kwargs={"net_arch": {"pi": [256, 256], "qf": [2048, 2048]}}),
+                       source=ZOO.format("crossq")),
+}
+# The Config fields a peer reads, and the library argument each one sets (None: the loop's own).
+PEER_FIELDS = {"start_steps": "learning_starts", "batch_size": "batch_size", "buffer_size": "buffer_size",
+               "gamma": "gamma", "eval_freq": None, "eval_episodes": None}
+# Constructor arguments that are not hyper-parameters.
+_NOT_HYPER = {"self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model"}
+
+
+def require(algo: str):
+    """The peer's class; a one-line error naming the extra when the library is missing."""
+    p = PEERS[algo]
+    try:
+        return getattr(importlib.import_module(p["module"]), p["cls"])
+    except ImportError:
+        raise RuntimeError(f"--algo {algo} needs {p['package']}, which is not installed: "
+                           "pip install 'ha3c_teach[sb3]'") from None
+
+
+def check_overrides(algo: str, overrides: dict) -> None:
+    """A peer reads only the loop's conventions of the config; any other field is refused."""
+    other = sorted(k for k, v in overrides.items() if v is not None and k not in PEER_FIELDS)
+    if other:
+        raise ValueError(f"{other[0]} is not read by {algo}: a peer takes only {', '.join(PEER_FIELDS)} from the "
+                         "config (its other hyper-parameters are rl-baselines3-zoo's, stated in run.json)")
+    Config(**{k: v for k, v in overrides.items() if v is not None})        # the usual range checks
+
+
+def _jsonable(v):
+    return json.loads(json.dumps(v, default=repr))
+
+
+def hyperparameters(algo: str, small: bool = False, overrides: dict | None = None) -> dict:
+    """Every constructor argument of the peer's class as it will run: the library's
+    default, then rl-baselines3-zoo's MuJoCo value, then --small's budget, then overrides."""
+    cls = require(algo)
+    hp = {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()
+          if name not in _NOT_HYPER and p.default is not inspect.Parameter.empty}
+    hp.update(PEERS[algo]["zoo"])
+    if small:
+        hp.update(learning_starts=SMALL_BUDGET["start_steps"], batch_size=SMALL_BUDGET["batch_size"],
+                  buffer_size=SMALL_BUDGET["buffer_size"])
+    for k, v in (overrides or {}).items():
+        if v is not None and PEER_FIELDS.get(k):
+            hp[PEER_FIELDS[k]] = v
+    return _jsonable(hp)
+
+
+def loop_settings(small: bool = False, overrides: dict | None = None) -> dict:
+    """eval_freq and eval_episodes as a preset would get them (Config, --small, overrides)."""
+    names = ("eval_freq", "eval_episodes")
+    values = {k: getattr(Config(), k) for k in names}
+    if small:
+        values.update({k: SMALL_BUDGET[k] for k in names})
+    values.update({k: v for k, v in (overrides or {}).items() if k in names and v is not None})
+    return values
+
+
+def library_versions() -> dict:
+    out = {}
+    for name in ("stable-baselines3", "sb3-contrib"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def budget_label(small: bool, steps: int, overrides: dict) -> str:
+    if small:
+        return "small (--small): not the paper's budget"
+    given = [f"{k}={v}" for k, v in sorted(overrides.items()) if v is not None]
+    if steps >= 300_000 and not given:
+        return "paper"
+    return "reduced, not the paper's budget: " + ", ".join(([f"{steps} steps"] if steps < 300_000 else []) + given)
+
+
+class PeerRun:
+    """One peer run: the library trains; this class evaluates and writes the run folder."""
+
+    def __init__(self, algo: str, env_id: str, steps: int, seed: int = 0, out: str | Path | None = None,
+                 small: bool = False, overrides: dict | None = None, device=None, progress: bool = True,
+                 tensorboard: str | Path | None = None, command: str | None = None):
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        from . import model_io
+        from .envs import make_env
+        cls = require(algo)
+        self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+        check_overrides(algo, self.overrides)
+        if steps <= 0:
+            raise ValueError(f"steps={steps} must be a positive number of environment steps")
+        self.algo, self.env_id, self.steps, self.seed, self.small = algo, env_id, steps, seed, small
+        self.out = Path(out) if out is not None else None
+        self.progress, self.command = progress, command
+        self.hp = hyperparameters(algo, small, self.overrides)
+        self.loop = loop_settings(small, self.overrides)
+        self.device = model_io.pick_device(device)
+        self.env, self.eval_env = make_env(env_id), Monitor(make_env(env_id))
+        kwargs = dict(self.hp)
+        noise = kwargs.pop("action_noise", None)
+        if noise:
+            a = self.env.action_space.shape[0]
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(a), noise["std"] * np.ones(a))
+        self.model = cls("MlpPolicy", self.env, seed=seed, device=str(self.device), verbose=0,
+                         tensorboard_log=str(tensorboard) if tensorboard else None, **kwargs)
+        self.evaluations: list[dict] = []
+        self.best = -math.inf
+        self.t, self.stopped, self.finished = 0, None, False
+        self.commit = results.git_commit()
+        self._t0 = time.perf_counter()
+
+    @property
+    def wall_s(self) -> float:
+        return time.perf_counter() - self._t0
+
+    def evaluate(self) -> dict:
+        from stable_baselines3.common.evaluation import evaluate_policy
+        if not self.evaluations:                      # as the loop: the first evaluation episode is seeded
+            self.eval_env.reset(seed=self.seed + 10_000)
+        returns, _ = evaluate_policy(self.model, self.eval_env, n_eval_episodes=self.loop["eval_episodes"],
+                                     deterministic=True, return_episode_rewards=True, warn=False)
+        r = np.asarray(returns, dtype=float)
+        self.best = max(self.best, float(r.mean()))
+        row = {"step": self.t, "return_mean": float(r.mean()), "return_std": float(r.std()),
+               "return_min": float(r.min()), "return_max": float(r.max()), "best_return_mean": self.best,
+               "training_steps": int(getattr(self.model, "_n_updates", 0)), "wall_s": round(self.wall_s, 2)}
+        self.evaluations.append(row)
+        if self.out is not None:
+            self.write()
+        return row
+
+    def info(self) -> dict:
+        from . import envs
+        from .envs import env_version
+        spec = self.env.spec
+        p = PEERS[self.algo]
+        return {
+            "preset": self.algo, "env_id": self.env_id, "env_version": env_version(self.env),
+            "env_suite": envs.suite(self.env_id) if hasattr(envs, "suite") else None,
+            "env_max_episode_steps": spec.max_episode_steps if spec else None,
+            "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t,
+            "finished": self.finished, "stopped": self.stopped, "budget": budget_label(self.small, self.steps, self.overrides),
+            "config": self.loop, "peer": {"library": p["module"], "class": p["cls"], "policy": "MlpPolicy"},
+            "hyperparameters": self.hp, "hyperparameters_source": p["source"] + (
+                "; then the small budget (--small)" if self.small else "") + "; every other value is the library's default",
+            "env_overrides": None, "device": str(self.device), "torch_threads": __import__("torch").get_num_threads(),
+            "packages": {**results.package_versions(), **library_versions()}, "git_commit": self.commit,
+            "machine": results.machine(), "wall_s": round(self.wall_s, 2),
+            "training_steps": int(getattr(self.model, "_n_updates", 0)),
+        }
+
+    def write(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        results.write_evaluations(self.out, self.evaluations)
+        results.write_run_json(self.out, self.info())
+
+    def run(self) -> list[dict]:
+        from stable_baselines3.common.callbacks import BaseCallback
+        from tqdm.auto import tqdm
+        run = self
+        bar = tqdm(total=self.steps, disable=not self.progress, desc=f"{self.algo} {self.env_id}", unit="step",
+                   mininterval=2.0)
+
+        class Evaluate(BaseCallback):
+            def _on_step(self) -> bool:
+                run.t = self.num_timesteps
+                bar.update(1)
+                if run.t % run.loop["eval_freq"] == 0:
+                    row = run.evaluate()
+                    bar.set_postfix(eval=f"{row['return_mean']:.0f}")
+                return True
+
+        def stop(*_):
+            raise KeyboardInterrupt
+        old = signal.signal(signal.SIGTERM, stop)
+        try:
+            self.evaluate()                                # step 0: the untrained policy
+            self.model.learn(total_timesteps=self.steps, callback=Evaluate(), progress_bar=False)
+        except KeyboardInterrupt:
+            self.stopped = "interrupted"
+        finally:
+            signal.signal(signal.SIGTERM, old)
+            bar.close()
+        if not self.stopped:
+            self.finished = True
+        if self.out is not None:
+            self.write()
+            if self.finished:
+                self.model.save(self.out / "model.zip")
+        return self.evaluations
+
+
+def cmd_train_peer(args) -> int:
+    """`train --algo sb3:...`: called by the CLI after its thread and device options."""
+    import shlex
+    import sys
+    from dataclasses import fields
+    algo = args.algo
+    if algo not in PEERS:
+        raise ValueError(f"unknown peer {algo!r}; choose one of {', '.join(PEERS)}")
+    if args.resume is not None:
+        raise ValueError(f"--resume: {algo} runs do not resume (the library keeps no resumable state here); "
+                         "start the run again with --out")
+    out = args.out
+    if out is not None and out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the run")
+    if out is not None and (out / "run.json").exists():
+        raise FileExistsError(f"{out} already holds a run; choose another --out")
+    overrides = {f.name: getattr(args, f.name) for f in fields(Config) if getattr(args, f.name, None) is not None}
+    command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    run = PeerRun(algo, args.env or "Hopper-v4", 300_000 if args.steps is None else args.steps, seed=args.seed or 0,
+                  out=out, small=args.small, overrides=overrides, device=args.device, progress=not args.no_progress,
+                  tensorboard=getattr(args, "tensorboard", None), command=command)
+    rows = run.run()
+    if run.stopped:
+        print(f"stopped at step {run.t}; {algo} runs do not resume: start again with a new --out")
+        return 130
+    last = rows[-1]
+    print(f"done: {run.steps} steps, {run.info()['training_steps']} updates, {run.wall_s:.0f} s, last evaluation "
+          f"{last['return_mean']:.1f} ± {last['return_std']:.1f}" + (f"; results in {out}" if out else ""))
+    return 0

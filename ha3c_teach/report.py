@@ -1,0 +1,361 @@
+"""Statistics over run folders: the one place every confidence interval comes from.
+
+    python -m ha3c_teach report ROOT_OR_RUNS... [--json] [--figures DIR]
+
+Per algorithm and task (env):
+  * the paper's "average highest return" (docs/decisions.md D18): for each seed the highest
+    evaluation mean up to the step, then mean and standard deviation over seeds;
+  * rliable's interquartile mean (IQM) and mean of the runs' scores, with stratified
+    bootstrap confidence intervals (Agarwal et al., 2021, "Deep RL at the Edge of the
+    Statistical Precipice");
+  * the probability of improvement P(X > Y) between two algorithms, with its CI;
+  * performance profiles (the fraction of runs scoring above each threshold tau).
+
+The notebooks import the functions below (`interval_estimates`,
+`probability_of_improvement`, `performance_profiles`, and the Student-t / Welch intervals
+`mean_ci`, `difference_ci`) rather than computing intervals themselves (docs/decisions.md D30).
+rliable is the optional extra `stats` (``pip install 'ha3c_teach[stats]'``).
+"""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .results import find_runs
+
+DEFAULT_REPS = 2000
+METRIC_NAMES = {"iqm": "IQM", "mean": "mean", "median": "median"}
+
+
+# ------------------------------------------------- Student-t and Welch intervals
+def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over axis 0 and the half-width of its Student-t confidence interval."""
+    from scipy import stats
+    x = np.asarray(x, float)
+    n = x.shape[0]
+    mean = x.mean(0)
+    if n < 2:
+        return mean, np.zeros_like(mean)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * x.std(0, ddof=1) / np.sqrt(n)
+    return mean, half
+
+
+def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean of a - b and its Welch confidence interval (independent seeds): (diff, low, high)."""
+    from scipy import stats
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    half = stats.t.ppf(0.5 + level / 2, dof) * np.sqrt(va + vb)
+    diff = a.mean() - b.mean()
+    return float(diff), float(diff - half), float(diff + half)
+
+
+# --------------------------------------------------------------- rliable
+def _rliable():
+    import warnings
+    try:
+        from rliable import library, metrics
+    except ImportError as e:
+        raise RuntimeError(f"the statistics need rliable ({e}): pip install 'ha3c_teach[stats]'") from None
+    # rliable hands arch a RandomState, which arch 7 still takes (with a FutureWarning).
+    warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+    return library, metrics
+
+
+def _matrix(x) -> np.ndarray:
+    """Scores as rliable's (runs, tasks) matrix: a 1-D array is one task."""
+    x = np.asarray(x, dtype=float)
+    return x.reshape(-1, 1) if x.ndim == 1 else x
+
+
+def interval_estimates(scores: dict, metrics=("iqm", "mean"), reps: int = DEFAULT_REPS, level: float = 0.95,
+                       seed: int = 0) -> dict:
+    """{name: {metric: {"point", "low", "high"}}} for each name's scores (1-D: runs of one
+    task; 2-D: runs x tasks), with rliable's stratified bootstrap (percentile) CIs.  All
+    metrics of one name share the bootstrap resamples; `seed` makes the CIs repeatable."""
+    library, m = _rliable()
+    funcs = {"iqm": m.aggregate_iqm, "mean": m.aggregate_mean, "median": m.aggregate_median}
+    unknown = [k for k in metrics if k not in funcs]
+    if unknown:
+        raise ValueError(f"unknown metric {unknown[0]!r}; choose from {', '.join(funcs)}")
+    chosen = [funcs[k] for k in metrics]
+    out = {}
+    for name, x in scores.items():
+        point, ci = library.get_interval_estimates({name: _matrix(x)}, lambda s: np.array([f(s) for f in chosen]),
+                                                   reps=reps, confidence_interval_size=level,
+                                                   random_state=np.random.RandomState(seed))
+        out[name] = {k: {"point": float(point[name][i]), "low": float(ci[name][0, i]), "high": float(ci[name][1, i])}
+                     for i, k in enumerate(metrics)}
+    return out
+
+
+def probability_of_improvement(x, y, reps: int = DEFAULT_REPS, level: float = 0.95, seed: int = 0) -> dict:
+    """P(X > Y): the probability that a run of X scores above a run of Y (Mann-Whitney U
+    over runs, averaged over tasks), with rliable's stratified bootstrap CI."""
+    library, m = _rliable()
+    x, y = _matrix(x), _matrix(y)
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"x has {x.shape[1]} tasks and y {y.shape[1]}: compare the same tasks")
+    point, ci = library.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([m.probability_of_improvement(a, b)]),
+                                               reps=reps, confidence_interval_size=level,
+                                               random_state=np.random.RandomState(seed))
+    return {"point": float(point["p"][0]), "low": float(ci["p"][0, 0]), "high": float(ci["p"][1, 0])}
+
+
+def performance_profiles(scores: dict, taus=None, reps: int = DEFAULT_REPS, level: float = 0.95, seed: int = 0) -> dict:
+    """{"taus": [...], "profiles": {name: fraction of runs > tau}, "low": {...}, "high": {...}}
+    (rliable's score distributions with stratified bootstrap CIs)."""
+    library, _ = _rliable()
+    mats = {k: _matrix(v) for k, v in scores.items()}
+    if taus is None:
+        allv = np.concatenate([v.ravel() for v in mats.values()])
+        taus = np.linspace(allv.min(), allv.max(), 41)
+    taus = np.asarray(taus, dtype=float)
+    out = {"taus": taus.tolist(), "profiles": {}, "low": {}, "high": {}}
+    for name, x in mats.items():
+        point, ci = library.get_interval_estimates({name: x}, lambda s: library.score_distributions(s, taus), reps=reps,
+                                                   confidence_interval_size=level,
+                                                   random_state=np.random.RandomState(seed))
+        out["profiles"][name] = point[name].tolist()
+        out["low"][name], out["high"][name] = ci[name][0].tolist(), ci[name][1].tolist()
+    return out
+
+
+# ------------------------------------------------------------------- runs
+def run_label(run: dict) -> str:
+    """The algorithm a run belongs to: a sweep's label (preset plus swept values), else the preset."""
+    from .sweep import RunSpec, algo_tag, swept_items
+    saved = Path(run["dir"]) / "sweep_run.json"
+    if saved.exists():
+        try:
+            d = json.loads(saved.read_text())
+            return RunSpec(d["algo"], d["env"], d["seed"], d["steps"], d["small"],
+                           swept_items(d.get("set", {})), ()).label
+        except (OSError, KeyError, ValueError, TypeError):
+            pass
+    return algo_tag(run["info"]["preset"])
+
+
+def load_runs(paths) -> list[dict]:
+    runs = [r for p in paths for r in find_runs(p)]
+    if not runs:
+        raise FileNotFoundError(f"no run folders (run.json + evaluations.csv) under {', '.join(map(str, paths))}")
+    return runs
+
+
+def average_highest_return(best: np.ndarray) -> dict:
+    """D18: mean and std over seeds of each seed's highest evaluation mean."""
+    best = np.asarray(best, float)
+    return {"mean": float(best.mean()), "std": float(best.std(ddof=0)), "n": int(best.size)}
+
+
+def collect(runs: list[dict], step: int | None = None) -> dict:
+    """{(env, label): {"step", "seeds", "final", "best", "dirs", "excluded"}}: per run, at the
+    step S (by default, per env, the last evaluation every run on that env reached, so that
+    all algorithms of an env are scored at one step), the final score (the evaluation mean
+    at the last evaluation <= S) and the highest one."""
+    groups: dict = {}
+    runs = [r for r in runs if r["evaluations"].get("step")]
+    for r in runs:
+        groups.setdefault((r["info"]["env_id"], run_label(r)), []).append(r)
+    env_step: dict = {}
+    for r in runs:
+        e = r["info"]["env_id"]
+        env_step[e] = min(env_step.get(e, float("inf")), max(r["evaluations"]["step"]))
+    out = {}
+    for key, rs in sorted(groups.items()):
+        last = [max(r["evaluations"]["step"]) for r in rs]
+        s = int(env_step[key[0]]) if step is None else int(step)
+        keep = [r for r, l in zip(rs, last) if l >= s]
+        excluded = [r["dir"] for r, l in zip(rs, last) if l < s]
+        if not keep:
+            continue
+        final, best = [], []
+        for r in keep:
+            ev = r["evaluations"]
+            steps, ret = np.asarray(ev["step"]), np.asarray(ev["return_mean"])
+            mask = steps <= s
+            final.append(float(ret[mask][-1]))
+            best.append(float(ret[mask].max()))
+        out[key] = {"step": s, "seeds": [r["info"].get("seed") for r in keep], "final": np.asarray(final),
+                    "best": np.asarray(best), "dirs": [r["dir"] for r in keep], "excluded": excluded}
+    return out
+
+
+def summarize(runs: list[dict], step: int | None = None, score: str = "final", compare=None, reps: int = DEFAULT_REPS,
+              level: float = 0.95, seed: int = 0, profile_taus: int = 41) -> dict:
+    """Everything `report` prints, as one JSON-able dict."""
+    if score not in ("final", "best"):
+        raise ValueError(f"--score {score!r} must be final or best")
+    groups = collect(runs, step)
+    summary = {"score": score, "level": level, "reps": reps, "seed": seed,
+               "score_definition": ("final: the evaluation mean at the last evaluation up to the step" if score == "final"
+                                    else "best: the highest evaluation mean up to the step (D18)"),
+               "groups": [], "probability_of_improvement": [], "profiles": {}}
+    ests = interval_estimates({f"{e}|{a}": g[score] for (e, a), g in groups.items()}, reps=reps, level=level, seed=seed)
+    for (env, algo), g in groups.items():
+        summary["groups"].append({"env": env, "algorithm": algo, "step": g["step"], "seeds": g["seeds"], "runs": g["dirs"],
+                                  "excluded_short_runs": g["excluded"],
+                                  "average_highest_return": average_highest_return(g["best"]),
+                                  "final_return": {"mean": float(g["final"].mean()), "std": float(g["final"].std())},
+                                  **ests[f"{env}|{algo}"]})
+    envs = sorted({e for e, _ in groups})
+    for env in envs:
+        algos = sorted(a for e, a in groups if e == env)
+        pairs = _pairs(algos, compare)
+        for x, y in pairs:
+            p = probability_of_improvement(groups[(env, x)][score], groups[(env, y)][score], reps, level, seed)
+            summary["probability_of_improvement"].append({"env": env, "x": x, "y": y, **p})
+        summary["profiles"][env] = performance_profiles(
+            {a: groups[(env, a)][score] for a in algos},
+            taus=np.linspace(min(groups[(env, a)][score].min() for a in algos),
+                             max(groups[(env, a)][score].max() for a in algos), profile_taus),
+            reps=reps, level=level, seed=seed)
+    return summary
+
+
+def _pairs(algos: list[str], compare) -> list[tuple[str, str]]:
+    if compare:
+        return [(x, y) for x, y in compare if x in algos and y in algos]
+    if len(algos) > 5:
+        return []
+    return [(x, y) for i, x in enumerate(algos) for y in algos[i + 1:]]
+
+
+def format_table(summary: dict) -> str:
+    pct = f"{summary['level'] * 100:.0f}%"
+    s = summary["score"]
+    head = ["env", "algorithm", "seeds", "step", "avg highest return", f"{s}: IQM [{pct} CI]", f"{s}: mean [{pct} CI]"]
+    rows = []
+    for g in summary["groups"]:
+        ahr = g["average_highest_return"]
+        rows.append([g["env"], g["algorithm"], str(len(g["seeds"])), str(g["step"]), f"{ahr['mean']:.1f} ± {ahr['std']:.1f}",
+                     _est(g["iqm"]), _est(g["mean"])])
+    widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head] + rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    lines.append(f"avg highest return: mean ± std over seeds of each seed's highest evaluation mean up to the step "
+                 f"(docs/decisions.md D18); IQM and mean: rliable, stratified bootstrap, {summary['reps']} resamples, "
+                 f"scores = {summary['score_definition']}")
+    if summary["probability_of_improvement"]:
+        lines.append(f"probability of improvement ({s} scores, {pct} CI):")
+        for p in summary["probability_of_improvement"]:
+            lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]")
+    for g in summary["groups"]:
+        if g["excluded_short_runs"]:
+            lines.append(f"note: {g['env']} {g['algorithm']}: {len(g['excluded_short_runs'])} run(s) stop before step "
+                         f"{g['step']} and are left out")
+    return "\n".join(lines)
+
+
+def _est(e: dict) -> str:
+    return f"{e['point']:.1f} [{e['low']:.1f}, {e['high']:.1f}]"
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "-", name)
+
+
+def write_figures(summary: dict, out_dir: Path) -> list[str]:
+    """Per env: IQM and mean with CIs, the performance profile, P(X > Y); PNG files."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    s = summary["score"]
+    for env in sorted({g["env"] for g in summary["groups"]}):
+        gs = [g for g in summary["groups"] if g["env"] == env]
+        algos = [g["algorithm"] for g in gs]
+        point = {g["algorithm"]: np.array([g["iqm"]["point"], g["mean"]["point"]]) for g in gs}
+        ci = {g["algorithm"]: np.array([[g["iqm"]["low"], g["mean"]["low"]], [g["iqm"]["high"], g["mean"]["high"]]])
+              for g in gs}
+        fig, _ = plot_utils.plot_interval_estimates(point, ci, metric_names=["IQM", "Mean"], algorithms=algos,
+                                                    xlabel=f"{s} return", subfigure_width=4.0, row_height=0.5,
+                                                    xlabel_y_coordinate=-0.5 / max(len(algos), 1) - 0.15)
+        fig.suptitle(f"{env}: {s} return, {summary['level'] * 100:.0f}% stratified bootstrap CIs", fontsize=10,
+                     y=1.0 + 0.6 / max(len(algos), 1))
+        written.append(_save(fig, out_dir / f"interval_estimates_{_safe(env)}.png", plt))
+        prof = summary["profiles"][env]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        taus = np.asarray(prof["taus"])
+        plot_utils.plot_performance_profiles({a: np.asarray(v) for a, v in prof["profiles"].items()}, taus,
+                                             performance_profile_cis={a: (np.asarray(prof["low"][a]), np.asarray(prof["high"][a]))
+                                                                      for a in prof["profiles"]},
+                                             ax=ax, xlabel=f"{s} return (τ)", ylabel="fraction of runs with score > τ")
+        ax.legend(fontsize=7)
+        ax.set_title(f"{env}: performance profile", fontsize=9)
+        written.append(_save(fig, out_dir / f"performance_profile_{_safe(env)}.png", plt))
+        pois = [p for p in summary["probability_of_improvement"] if p["env"] == env]
+        if pois:
+            fig = plot_utils.plot_probability_of_improvement(
+                {f"{p['x']},{p['y']}": p["point"] for p in pois},
+                {f"{p['x']},{p['y']}": np.array([p["low"], p["high"]]) for p in pois},
+                figsize=(4.5, 0.6 + 0.45 * len(pois)))
+            fig = getattr(fig, "figure", fig)
+            written.append(_save(fig, out_dir / f"probability_of_improvement_{_safe(env)}.png", plt))
+    return written
+
+
+def _save(fig, path: Path, plt) -> str:
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return str(path)
+
+
+# -------------------------------------------------------------- the command
+def add_parser(sub) -> None:
+    import argparse
+    r = sub.add_parser("report", help="statistics over run folders: average highest return, rliable IQM / mean with "
+                                      "bootstrap CIs, probability of improvement, performance profiles")
+    r.add_argument("runs", type=Path, nargs="+", help="sweep roots, run folders, or folders holding them")
+    r.add_argument("--step", type=int, default=None, help="score every run at this env step (default: per algorithm "
+                   "and env, the last evaluation all its runs reached)")
+    r.add_argument("--score", choices=("final", "best"), default="final",
+                   help="the per-run score for IQM, mean, P(X > Y) and profiles: final (default: the last evaluation up "
+                        "to the step) or best (the highest evaluation up to it)")
+    r.add_argument("--compare", action="append", default=[], metavar="X,Y",
+                   help="a pair for P(X > Y) (repeatable; default: every pair, where an env has at most 5 algorithms)")
+    r.add_argument("--reps", type=int, default=DEFAULT_REPS, help=f"bootstrap resamples (default {DEFAULT_REPS})")
+    r.add_argument("--level", type=float, default=0.95, help="confidence level (default 0.95)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    r.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    r.add_argument("--figures", type=Path, default=Path("report"), metavar="DIR",
+                   help="folder for the figures (default ./report)")
+    r.add_argument("--no-figures", action="store_true", help="write no figures")
+    r.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+
+
+def cmd_report(args) -> int:
+    if args.reps < 1:
+        raise ValueError(f"--reps {args.reps} must be >= 1")
+    if not 0 < args.level < 1:
+        raise ValueError(f"--level {args.level} must lie in (0, 1)")
+    compare = []
+    for item in args.compare:
+        parts = [p.strip() for p in item.split(",")]
+        if len(parts) != 2 or not all(parts):
+            raise ValueError(f"--compare {item}: give two algorithms as X,Y (labels as the table prints them)")
+        compare.append(tuple(parts))
+    runs = load_runs(args.runs)
+    labels = {a for _, a in collect(runs, args.step)}
+    missing = sorted({a for pair in compare for a in pair} - labels)
+    if missing:
+        raise ValueError(f"--compare: no runs labelled {missing[0]!r}; the labels are {', '.join(sorted(labels))}")
+    summary = summarize(runs, step=args.step, score=args.score, compare=compare, reps=args.reps, level=args.level,
+                        seed=args.seed)
+    if not args.no_figures:
+        summary["figures"] = write_figures(summary, args.figures)
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(format_table(summary))
+        if summary.get("figures"):
+            print("figures: " + ", ".join(summary["figures"]))
+    return 0
