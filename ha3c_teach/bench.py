@@ -63,35 +63,102 @@ def filled_replay(state_dim, action_dim, k, n, device, lap=True) -> KOrderReplay
     return rb
 
 
-def update_rate(preset: str, batch: int, device, repeats: int, amp: str = "off") -> dict:
-    from torch.utils.flop_counter import FlopCounterMode
+def _agent_and_replay(pkg, preset: str, batch: int, device, amp: str):
+    """An agent of `pkg` (this package, or a baseline copy) for Hopper's sizes, and a filled replay."""
     d, A = DIMS["Hopper"]
-    cfg = make_config(preset, env_id="Hopper-v4", batch_size=batch, amp=amp)
-    agent = build_agent(d, A, cfg, device=device)
-    rb = filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap)
-    per = cfg.policy_freq                          # average over one actor period: t_pol steps, one actor update
+    cfg = pkg.config.make_config(preset, env_id="Hopper-v4", batch_size=batch, amp=amp)
+    agent = pkg.agent.build_agent(d, A, cfg, device=device)
+    return agent, pkg.bench.filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap)
+
+
+def _gflop(agent, rb, per: int) -> float:
+    from torch.utils.flop_counter import FlopCounterMode
     with FlopCounterMode(display=False) as fc:
         for _ in range(per):
             agent.train_step(rb)
-    gflop = fc.get_total_flops() / per / 1e9
-    t_min, t_med = _time(lambda: [agent.train_step(rb) for _ in range(per)], repeats, device)
-    return {"preset": preset, "batch": batch, "updates_per_s": round(per / t_med, 2),
-            "updates_per_s_best": round(per / t_min, 2), "gflop_per_update": round(gflop, 3),
-            "_agent": agent, "_rb": rb}
+    return fc.get_total_flops() / per / 1e9
+
+
+def update_rate(preset: str, batch: int, device, repeats: int, amp: str = "off", baseline=None) -> dict:
+    """Updates per second of `preset` at `batch`, averaged over one actor period (t_pol steps,
+    one actor update).  With `baseline` (a package from `load_baseline`), the same preset of the
+    baseline code is timed too, its repeats interleaved with this code's, so that both see the
+    same load; `speedup` is the ratio of the medians."""
+    import sys
+    agent, rb = _agent_and_replay(sys.modules[__package__], preset, batch, device, amp)
+    per = agent.cfg.policy_freq
+    out = {"preset": preset, "batch": batch, "gflop_per_update": round(_gflop(agent, rb, per), 3)}
+    runs = [(agent, rb, "")]
+    if baseline is not None:
+        b_agent, b_rb = _agent_and_replay(baseline, preset, batch, device, amp)
+        out["baseline_gflop_per_update"] = round(_gflop(b_agent, b_rb, per), 3)
+        runs.append((b_agent, b_rb, "baseline_"))
+    times = {prefix: [] for _, _, prefix in runs}
+    for a, r, _ in runs:                                   # warm-up
+        a.train_step(r)
+    for _ in range(repeats):
+        for a, r, prefix in runs:
+            t = time.perf_counter()
+            for _ in range(per):
+                a.train_step(r)
+            _sync(device)
+            times[prefix].append(time.perf_counter() - t)
+    for prefix, ts in times.items():
+        out[prefix + "updates_per_s"] = round(per / statistics.median(ts), 2)
+        out[prefix + "updates_per_s_best"] = round(per / min(ts), 2)
+    if baseline is not None:
+        out["speedup"] = round(out["updates_per_s"] / out["baseline_updates_per_s"], 3)
+    out["_agent"], out["_rb"] = agent, rb
+    return out
+
+
+def load_baseline(ref: str):
+    """The package as committed at git `ref`, imported beside this one as `ha3c_baseline`.
+
+    The package imports itself only relatively, so a copy under another name is a second,
+    independent package; `bench --baseline REF` times both in one process.  Needs a git
+    checkout of the project (raises ValueError with one line otherwise)."""
+    import importlib
+    import io
+    import subprocess
+    import sys
+    import tarfile
+    import tempfile
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    p = subprocess.run(["git", "-C", str(root), "archive", "--format=tar", ref, "ha3c_teach"],
+                       capture_output=True)
+    if p.returncode != 0:
+        msg = p.stderr.decode(errors="replace").strip().splitlines()
+        raise ValueError(f"--baseline {ref}: cannot read the package at that git revision "
+                         f"({msg[0] if msg else 'not a git checkout'})")
+    tmp = Path(tempfile.mkdtemp(prefix="ha3c_baseline_"))
+    with tarfile.open(fileobj=io.BytesIO(p.stdout)) as tar:
+        tar.extractall(tmp, filter="data")
+    (tmp / "ha3c_teach").rename(tmp / "ha3c_baseline")
+    sys.path.insert(0, str(tmp))
+    try:
+        pkg = importlib.import_module("ha3c_baseline")
+        for name in ("config", "agent", "bench"):
+            importlib.import_module(f"ha3c_baseline.{name}")
+    finally:
+        sys.path.remove(str(tmp))
+    return pkg
 
 
 def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512),
-        amp: str = "off") -> dict:
+        amp: str = "off", baseline: str | None = None) -> dict:
     from .model_io import pick_device
     dev = pick_device(device)
+    base_pkg = load_baseline(baseline) if baseline else None
     out = {"device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"cpu ({torch.get_num_threads()} threads)",
-           "torch": torch.__version__, "threads": torch.get_num_threads(), "amp": amp}
+           "torch": torch.__version__, "threads": torch.get_num_threads(), "amp": amp, "baseline": baseline}
     peak = matmul_peak(dev)
     out["peak_gflops"] = round(peak, 1)
     updates, ha3c512 = [], None
     for preset in presets:
         for batch in batches:
-            r = update_rate(preset, batch, dev, repeats, amp)
+            r = update_rate(preset, batch, dev, repeats, amp, baseline=base_pkg)
             agent, rb = r.pop("_agent"), r.pop("_rb")
             r["peak_fraction"] = round(r["gflop_per_update"] * r["updates_per_s"] / peak, 3)
             updates.append(r)
@@ -125,9 +192,14 @@ def format_table(res: dict) -> str:
     lines = [f"device: {res['device']} | torch {res['torch']} | threads {res['threads']} | amp {res['amp']} | "
              f"fp32 matmul peak {res['peak_gflops']:.1f} GFLOP/s (fractions below are of this fp32 peak)",
              "", f"{'preset':8s} {'batch':>5s} {'updates/s (median)':>19s} {'best':>7s} {'GFLOP/update':>13s} {'of peak':>8s}"]
+    if res.get("baseline"):
+        lines[-1] += f" {'baseline ' + res['baseline'][:10]:>20s} {'GFLOP':>7s} {'speed-up':>9s}"
     for u in res["updates"]:
         lines.append(f"{u['preset']:8s} {u['batch']:5d} {u['updates_per_s']:19.1f} {u['updates_per_s_best']:7.1f} "
                      f"{u['gflop_per_update']:13.3f} {u['peak_fraction']:8.1%}")
+        if "speedup" in u:
+            lines[-1] += (f" {u['baseline_updates_per_s']:20.1f} {u['baseline_gflop_per_update']:7.3f} "
+                          f"{u['speedup']:8.2f}x")
     lines += ["", "replay bytes per stored transition: " + ", ".join(
         f"{r['env']} k={r['k']}: {r['bytes']:.0f}" for r in res["replay_bytes_per_transition"])]
     lines.append(f"act + store per env step: {res['act_ms_per_step']:.3f} ms (median), {res['act_ms_per_step_best']:.3f} ms (best)")

@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--threads", type=int, default=None, help="torch CPU threads (by default torch's choice, the number of cores)")
     b.add_argument("--presets", default="ha3c,no_aug,td7,td3", help="comma-separated presets")
     b.add_argument("--amp", default="off", help="off, or bf16 to time the opt-in bf16 autocast path")
+    b.add_argument("--baseline", default=None, metavar="GIT_REF",
+                   help="also time the package as committed at GIT_REF (e.g. a tag or commit), interleaved with "
+                        "this code in one process, and report the speed-up")
     b.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
 
     i = sub.add_parser("info", help="parameter count of each network of a preset, sized for an env")
@@ -162,7 +165,8 @@ def cmd_bench(args) -> int:
     _set_threads(args.threads)
     if args.repeats < 1:
         raise ValueError(f"--repeats {args.repeats} must be >= 1")
-    res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")), amp=args.amp)
+    res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")), amp=args.amp,
+                    baseline=args.baseline)
     print(json.dumps(res, indent=1) if args.json else bench.format_table(res))
     return 0
 

@@ -1,0 +1,71 @@
+"""The optimised paths of the networks and the update, each against its plain form.
+
+The plain reference update (tests/test_reference_update.py) checks the whole step in
+float64; these tests pin each lever on its own, with gradients, so that a failure names
+the lever."""
+import pytest
+import torch
+import torch.nn as nn
+
+from ha3c_teach.agent import build_agent
+from ha3c_teach.config import make_config
+from ha3c_teach.nets import CNNHistory, TwinLinear
+
+
+@pytest.mark.parametrize("k,d", [(4, 3), (6, 11), (24, 17)])
+def test_history_conv_as_one_matmul_equals_the_conv2d(k, d):
+    torch.manual_seed(0)
+    branch = CNNHistory(d, make_config("ha3c", k=k)).double()
+    past = torch.randn(5, k - 1, d, dtype=torch.float64, requires_grad=True)
+    fast = branch.feature_map(past)                                       # (B, C, k-3)
+    plain = branch.conv(past.unsqueeze(1)).squeeze(-1)                    # nn.Conv2d itself
+    assert fast.shape == plain.shape == (5, branch.conv.out_channels, k - 3)
+    torch.testing.assert_close(fast, plain, rtol=1e-12, atol=1e-12)
+    g = torch.randn_like(plain)
+    grads_fast = torch.autograd.grad(fast, [past, branch.conv.weight, branch.conv.bias], g)
+    grads_plain = torch.autograd.grad(plain, [past, branch.conv.weight, branch.conv.bias], g)
+    for a, b in zip(grads_fast, grads_plain):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("shared_needs_grad", [False, True])
+def test_twin_linear_split_equals_forward_on_the_concatenation(shared_needs_grad):
+    torch.manual_seed(0)
+    layer = TwinLinear(7, 5).double()
+    shared = torch.randn(4, 3, dtype=torch.float64, requires_grad=shared_needs_grad)   # (B, S)
+    own = torch.randn(2, 4, 4, dtype=torch.float64, requires_grad=True)               # (2, B, 7 - S)
+    fast = layer.forward_split(shared, own)
+    plain = layer(torch.cat([shared.expand(2, -1, -1), own], dim=-1))
+    torch.testing.assert_close(fast, plain, rtol=1e-12, atol=1e-12)
+    inputs = [own, layer.weight, layer.bias] + ([shared] if shared_needs_grad else [])
+    g = torch.randn_like(plain)
+    for a, b in zip(torch.autograd.grad(fast, inputs, g), torch.autograd.grad(plain, inputs, g)):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+
+
+def test_twin_linear_shared_input_equals_two_linear_layers():
+    torch.manual_seed(0)
+    heads = (nn.Linear(6, 3).double(), nn.Linear(6, 3).double())
+    layer = TwinLinear(6, 3, heads)
+    x = torch.randn(8, 6, dtype=torch.float64)
+    out = layer(x)                                                        # (2, B, 3)
+    for i, head in enumerate(heads):
+        torch.testing.assert_close(out[i], head(x), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["ha3c", "ha3c_sac"])
+def test_each_step_computes_only_its_own_gradients(preset):
+    """The actor's backward pass reaches no critic or encoder parameter, and the copies
+    that no optimiser trains never hold a gradient."""
+    cfg = make_config(preset, batch_size=8, hidden_dim=16, zs_dim=8, conv_channels=4, policy_freq=1)
+    agent = build_agent(3, 2, cfg)
+    B, w = 8, cfg.window
+    batch = (torch.randn(B, w, 3), torch.rand(B, 2) * 2 - 1, torch.randn(B, 1), torch.randn(B, w, 3), torch.ones(B, 1))
+    seen = {}
+    for name in ("critic", "encoder"):
+        for p in getattr(agent, name).parameters():
+            p.register_hook(lambda g, name=name: seen.__setitem__(name, seen.get(name, 0) + 1))
+    agent.update(batch)                       # encoder, critic, actor (policy_freq 1)
+    assert seen == {"encoder": len(list(agent.encoder.parameters())), "critic": len(list(agent.critic.parameters()))}
+    for name in ("critic_target", "fixed_encoder", "fixed_encoder_target", "checkpoint_actor", "checkpoint_encoder"):
+        assert all(p.grad is None and not p.requires_grad for p in getattr(agent, name).parameters()), name
