@@ -66,6 +66,22 @@ def _rliable():
     return library, metrics
 
 
+class _seeded:
+    """rliable's stratified resampling draws its indices from NumPy's global generator (its
+    random_state reaches arch only), so each estimate seeds that generator and restores it."""
+
+    def __init__(self, seed: int):
+        self.seed = seed
+
+    def __enter__(self):
+        self.state = np.random.get_state()
+        np.random.seed(self.seed)
+        return np.random.RandomState(self.seed)
+
+    def __exit__(self, *exc):
+        np.random.set_state(self.state)
+
+
 def _matrix(x) -> np.ndarray:
     """Scores as rliable's (runs, tasks) matrix: a 1-D array is one task."""
     x = np.asarray(x, dtype=float)
@@ -85,9 +101,9 @@ def interval_estimates(scores: dict, metrics=("iqm", "mean"), reps: int = DEFAUL
     chosen = [funcs[k] for k in metrics]
     out = {}
     for name, x in scores.items():
-        point, ci = library.get_interval_estimates({name: _matrix(x)}, lambda s: np.array([f(s) for f in chosen]),
-                                                   reps=reps, confidence_interval_size=level,
-                                                   random_state=np.random.RandomState(seed))
+        with _seeded(seed) as rs:
+            point, ci = library.get_interval_estimates({name: _matrix(x)}, lambda s: np.array([f(s) for f in chosen]),
+                                                       reps=reps, confidence_interval_size=level, random_state=rs)
         out[name] = {k: {"point": float(point[name][i]), "low": float(ci[name][0, i]), "high": float(ci[name][1, i])}
                      for i, k in enumerate(metrics)}
     return out
@@ -100,9 +116,10 @@ def probability_of_improvement(x, y, reps: int = DEFAULT_REPS, level: float = 0.
     x, y = _matrix(x), _matrix(y)
     if x.shape[1] != y.shape[1]:
         raise ValueError(f"x has {x.shape[1]} tasks and y {y.shape[1]}: compare the same tasks")
-    point, ci = library.get_interval_estimates({"p": (x, y)}, lambda a, b: np.array([m.probability_of_improvement(a, b)]),
-                                               reps=reps, confidence_interval_size=level,
-                                               random_state=np.random.RandomState(seed))
+    with _seeded(seed) as rs:
+        point, ci = library.get_interval_estimates({"p": (x, y)},
+                                                   lambda a, b: np.array([m.probability_of_improvement(a, b)]),
+                                                   reps=reps, confidence_interval_size=level, random_state=rs)
     return {"point": float(point["p"][0]), "low": float(ci["p"][0, 0]), "high": float(ci["p"][1, 0])}
 
 
@@ -117,9 +134,9 @@ def performance_profiles(scores: dict, taus=None, reps: int = DEFAULT_REPS, leve
     taus = np.asarray(taus, dtype=float)
     out = {"taus": taus.tolist(), "profiles": {}, "low": {}, "high": {}}
     for name, x in mats.items():
-        point, ci = library.get_interval_estimates({name: x}, lambda s: library.score_distributions(s, taus), reps=reps,
-                                                   confidence_interval_size=level,
-                                                   random_state=np.random.RandomState(seed))
+        with _seeded(seed) as rs:
+            point, ci = library.get_interval_estimates({name: x}, lambda s: library.score_distributions(s, taus),
+                                                       reps=reps, confidence_interval_size=level, random_state=rs)
         out["profiles"][name] = point[name].tolist()
         out["low"][name], out["high"][name] = ci[name][0].tolist(), ci[name][1].tolist()
     return out

@@ -9,4 +9,7 @@ PY=${PYTHON:-python3}
 python -m pip install --quiet --upgrade pip
 python -m pip install --quiet "torch==2.13.0"
 python -m pip install --quiet -e ".[test]"
+# The extras for sweeps, peers and statistics (README "Sweeps, peers and statistics"): sb3, stats (rliable with
+# pandas < 3), ray, tensorboard; about 45 s more on a fresh venv.
+python -m pip install --quiet -e ".[sb3,stats,ray,tensorboard]"
 python -m ipykernel install --sys-prefix --name python3 >/dev/null

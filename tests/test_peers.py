@@ -1,0 +1,85 @@
+"""The Stable-Baselines3 peers: a smoke run that writes this package's files, their stated
+hyper-parameters, and one-line errors (missing library, a field a peer does not read)."""
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ha3c_teach import peers
+from ha3c_teach.cli import main
+from ha3c_teach.results import EVAL_COLUMNS
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("sb3_contrib")
+
+
+def test_sb3_sac_smoke_run_writes_our_files(tmp_path):
+    out = tmp_path / "run"
+    p = subprocess.run([sys.executable, "-m", "ha3c_teach", "train", "--algo", "sb3:sac", "--env", "InvertedPendulum-v4",
+                        "--steps", "600", "--small", "--start-steps", "200", "--eval-freq", "300", "--eval-episodes", "2",
+                        "--seed", "3", "--threads", "1", "--no-progress", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    with open(out / "evaluations.csv") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+    assert reader.fieldnames == EVAL_COLUMNS
+    assert [int(r["step"]) for r in rows] == [0, 300, 600] and int(rows[0]["training_steps"]) == 0
+    assert int(rows[-1]["training_steps"]) > 0
+    assert [float(r["best_return_mean"]) for r in rows] == [max(float(x["return_mean"]) for x in rows[:i + 1])
+                                                              for i in range(len(rows))]
+    info = json.loads((out / "run.json").read_text())
+    assert info["preset"] == "sb3:sac" and info["env_id"] == "InvertedPendulum-v4" and info["seed"] == 3
+    assert info["finished"] and info["steps_done"] == 600 and info["budget"].startswith("small")
+    assert info["config"] == {"eval_freq": 300, "eval_episodes": 2}
+    hp = info["hyperparameters"]
+    assert hp["learning_starts"] == 200 and hp["batch_size"] == 64 and hp["ent_coef"] == "auto"
+    assert "rl-baselines3-zoo" in info["hyperparameters_source"] and info["peer"]["class"] == "SAC"
+    assert info["packages"]["stable-baselines3"]
+    assert (out / "model.zip").exists()
+
+
+def test_peer_hyperparameters_are_stated():
+    td3 = peers.hyperparameters("sb3:td3")
+    assert td3["learning_starts"] == 10_000 and td3["learning_rate"] == 1e-3 and td3["batch_size"] == 256
+    assert td3["action_noise"] == {"type": "normal", "std": 0.1} and td3["policy_kwargs"] == {"net_arch": [400, 300]}
+    assert td3["policy_delay"] == 2 and td3["target_policy_noise"] == 0.2        # the library's defaults, stated too
+    sac = peers.hyperparameters("sb3:sac")
+    assert sac["learning_starts"] == 10_000 and sac["learning_rate"] == 3e-4 and sac["tau"] == 0.005
+    tqc = peers.hyperparameters("sb3:tqc")
+    assert tqc["top_quantiles_to_drop_per_net"] == 2 and tqc["learning_starts"] == 10_000
+    crossq = peers.hyperparameters("sb3:crossq")
+    assert crossq["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "qf": [2048, 2048]} and crossq["policy_delay"] == 3
+    small = peers.hyperparameters("sb3:sac", small=True, overrides={"start_steps": 123, "gamma": 0.98})
+    assert small["learning_starts"] == 123 and small["batch_size"] == 64 and small["gamma"] == 0.98
+    assert json.loads(json.dumps(crossq)) == crossq                            # stated in run.json as it is
+
+
+def test_a_missing_library_is_one_line(monkeypatch, capsys, tmp_path):
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)              # as if not installed
+    assert main(["train", "--algo", "sb3:sac", "--env", "InvertedPendulum-v4", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'ha3c_teach[sb3]'" in err[0] and "stable-baselines3" in err[0]
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--k", "12"], "k is not read by sb3:sac"),
+    (["--batch-size", "0"], "batch_size=0"),
+    (["--resume", "somewhere"], "do not resume"),
+])
+def test_peer_bad_input_is_one_line(args, message, capsys, tmp_path):
+    assert main(["train", "--algo", "sb3:sac", "--env", "InvertedPendulum-v4", "--out", str(tmp_path / "x"), *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "x").exists()
+
+
+def test_peers_join_a_sweep_like_presets(tmp_path, capsys):
+    root = tmp_path / "root"
+    assert main(["sweep", "--out", str(root), "--algos", "ha3c,sb3:sac,sb3:crossq", "--envs", "InvertedPendulum-v4",
+                 "--seeds", "0", "--steps", "100", "--dry-run"]) == 0
+    folders = [line.split()[-1] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert folders == [f"InvertedPendulum-v4/{a}/seed0" for a in ("ha3c", "sb3-sac", "sb3-crossq")]

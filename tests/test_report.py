@@ -1,0 +1,111 @@
+"""report.py: rliable's aggregates on synthetic scores with known answers, the paper's average
+highest return on synthetic run folders, the report command, and the import of the stats extra."""
+import json
+
+import numpy as np
+import pytest
+
+from ha3c_teach import plots, report, results
+from ha3c_teach.cli import main
+
+
+def test_the_stats_extra_imports():
+    """rliable 1.2.0 needs arch < 8, and arch 7 does not import with pandas 3 (pyproject's stats extra)."""
+    import arch
+    import pandas
+    import rliable.library  # noqa: F401
+    import rliable.plot_utils  # noqa: F401
+    assert int(pandas.__version__.split(".")[0]) < 3 and int(arch.__version__.split(".")[0]) < 8
+
+
+def test_interval_estimates_known_answers():
+    scores = {"ramp": np.arange(100.0), "flat": np.full(10, 5.0), "two_tasks": np.stack([np.arange(8.0)] * 2, 1)}
+    est = report.interval_estimates(scores, reps=500)
+    assert est["ramp"]["iqm"]["point"] == pytest.approx(49.5)               # mean of 25..74
+    assert est["ramp"]["mean"]["point"] == pytest.approx(49.5)
+    assert 42 < est["ramp"]["mean"]["low"] < 49.5 < est["ramp"]["mean"]["high"] < 57   # ~ ±1.96·28.9/10
+    assert est["ramp"]["iqm"]["low"] < 49.5 < est["ramp"]["iqm"]["high"]
+    assert est["flat"]["iqm"] == {"point": 5.0, "low": 5.0, "high": 5.0}
+    assert est["two_tasks"]["iqm"]["point"] == pytest.approx(3.5)             # runs x tasks: trimmed over all 16
+    skewed = report.interval_estimates({"x": [0, 0, 1, 1, 1, 1, 100, 100]}, reps=200)["x"]
+    assert skewed["iqm"]["point"] == pytest.approx(1.0) and skewed["mean"]["point"] == pytest.approx(25.5)
+    assert report.interval_estimates(scores, reps=500) == est                   # seeded: repeatable
+
+
+def test_probability_of_improvement_known_answers():
+    assert report.probability_of_improvement([5, 6, 7], [1, 2, 3], reps=200) == {"point": 1.0, "low": 1.0, "high": 1.0}
+    assert report.probability_of_improvement([1, 2, 3], [1, 2, 3], reps=200)["point"] == 0.5
+    # pairs x > y: (1,0) (2,0) (3,0) (3,2.5) of 6
+    p = report.probability_of_improvement([1, 2, 3], [0, 2.5], reps=500)
+    assert p["point"] == pytest.approx(4 / 6) and 0 <= p["low"] <= 4 / 6 <= p["high"] <= 1
+    # a tie counts one half: of the 4 pairs, x = y = 1 once and x > y three times
+    assert report.probability_of_improvement([1, 2], [1, 0], reps=100)["point"] == pytest.approx(3.5 / 4)
+
+
+def test_performance_profile_known_answers():
+    prof = report.performance_profiles({"ramp": np.arange(100.0)}, taus=[-1, 49.5, 99, 100], reps=200)
+    assert prof["profiles"]["ramp"] == pytest.approx([1.0, 0.5, 0.0, 0.0])
+    assert prof["low"]["ramp"][0] == 1.0 and prof["low"]["ramp"][1] < 0.5 < prof["high"]["ramp"][1]
+
+
+def test_plots_take_their_intervals_from_report():
+    assert plots.mean_ci is report.mean_ci and plots.difference_ci is report.difference_ci
+    m, h = report.mean_ci(np.array([[1.0], [3.0]]))
+    assert m[0] == 2.0 and h[0] == pytest.approx(12.7062 * 1.0, rel=1e-4)     # t_{0.975, 1} * s / sqrt(2)
+
+
+def _fake_run(root, name, preset, seed, returns, env="Hopper-v4", step=1000):
+    d = root / name
+    d.mkdir(parents=True)
+    rows, best = [], -np.inf
+    for i, r in enumerate(returns):
+        best = max(best, r)
+        rows.append({"step": i * step, "return_mean": float(r), "return_std": 0.0, "return_min": float(r),
+                     "return_max": float(r), "best_return_mean": float(best), "training_steps": i, "wall_s": 0.0})
+    results.write_evaluations(d, rows)
+    results.write_run_json(d, {"preset": preset, "env_id": env, "seed": seed, "finished": True})
+    return d
+
+
+def test_report_on_run_folders(tmp_path, capsys):
+    root = tmp_path / "runs"
+    a = {0: [0, 50, 30], 1: [0, 20, 40], 2: [0, 90, 60]}          # highest: 50, 40, 90 -> 60 ± 21.6; final 30, 40, 60
+    b = {0: [0, 10, 5], 1: [0, 15, 12], 2: [0, 8, 9]}
+    for s in range(3):
+        _fake_run(root, f"a_s{s}", "ha3c", s, a[s])
+        _fake_run(root, f"b_s{s}", "td3", s, b[s])
+    _fake_run(root, "longer", "td3", 7, [0, 1, 2, 3])               # runs further: the env is scored at step 2000
+    assert main(["report", str(root), "--json", "--reps", "300", "--figures", str(tmp_path / "fig")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    groups = {g["algorithm"]: g for g in out["groups"]}
+    assert groups["ha3c"]["step"] == groups["td3"]["step"] == 2000
+    ahr = groups["ha3c"]["average_highest_return"]
+    assert ahr["mean"] == pytest.approx(60.0) and ahr["std"] == pytest.approx(np.std([50, 40, 90])) and ahr["n"] == 3
+    assert groups["ha3c"]["mean"]["point"] == pytest.approx(130 / 3)        # final scores 30, 40, 60
+    assert groups["td3"]["final_return"]["mean"] == pytest.approx((5 + 12 + 9 + 2) / 4)
+    (poi,) = out["probability_of_improvement"]
+    assert (poi["x"], poi["y"], poi["point"]) == ("ha3c", "td3", 1.0)
+    assert len(out["figures"]) == 3 and all((tmp_path / "fig" / f.split("/")[-1]).exists() for f in out["figures"])
+    # --step and --score best: the highest evaluation up to step 1000
+    assert main(["report", str(root), "--json", "--reps", "100", "--no-figures", "--step", "1000", "--score", "best"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    groups = {g["algorithm"]: g for g in out["groups"]}
+    assert groups["ha3c"]["mean"]["point"] == pytest.approx((50 + 20 + 90) / 3) and "figures" not in out
+    # the table
+    assert main(["report", str(root), "--reps", "100", "--no-figures"]) == 0
+    table = capsys.readouterr().out
+    assert "avg highest return" in table and "60.0 ± 21.6" in table and "P(ha3c > td3) = 1.00" in table
+
+
+@pytest.mark.parametrize("args,message", [
+    (["EMPTY"], "no run folders"),
+    (["RUNS", "--compare", "ha3c,nosuch"], "no runs labelled 'nosuch'"),
+    (["RUNS", "--reps", "0"], "--reps 0"),
+])
+def test_report_bad_input_is_one_line(args, message, tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    _fake_run(tmp_path / "runs", "a", "ha3c", 0, [0, 1])
+    argv = ["report", *[str(tmp_path / a.lower()) if a in ("EMPTY", "RUNS") else a for a in args], "--no-figures"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
