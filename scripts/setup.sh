@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Creates .venv and installs the package with its test extra.  torch is pinned to the
+# Creates .venv and installs the package with its test extra and the task suites' extras
+# (box2d: BipedalWalker; dmc: the DeepMind Control suite).  torch is pinned to the
 # CPU build first, so that pyproject's range is met without pulling a CUDA build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,7 +9,9 @@ PY=${PYTHON:-python3}
 . .venv/bin/activate
 python -m pip install --quiet --upgrade pip
 python -m pip install --quiet "torch==2.13.0"
-python -m pip install --quiet -e ".[test]"
+# swig first: Box2D (the box2d extra) builds with it where no wheel fits this Python.
+python -m pip install --quiet "swig>=4,<5"
+python -m pip install --quiet -e ".[test,box2d,dmc]"
 # The extras for sweeps, peers and statistics (README "Sweeps, peers and statistics"): sb3, stats (rliable with
 # pandas < 3), ray, tensorboard; about 45 s more on a fresh venv.
 python -m pip install --quiet -e ".[sb3,stats,ray,tensorboard]"

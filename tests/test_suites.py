@@ -271,3 +271,37 @@ def test_resume_mid_episode_is_bit_identical(env_id, kwargs, seed, tmp_path, mon
     assert [r["step"] for r in rows] == [0, 150, 300]
     assert rows == ref_rows and resumed.agent.training_steps == ref.agent.training_steps
     assert torch.equal(resumed.replay.state, ref.replay.state)
+
+
+def test_paper_reference_for_each_suite(tmp_path):
+    """docs/decisions.md D27: runs on each suite are plotted against their table, metric and step named."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from ha3c_teach import plots, results
+    ref = {e: plots.paper_reference(e) for e in ("Hopper-v5", "BipedalWalkerHardcore-v3", "BipedalWalker-v3",
+                                                  "dmc:walker-run", "dm_control/quadruped-run-v0", "InvertedPendulum-v4")}
+    assert ref["Hopper-v5"] == {"table": "1", "env": "Hopper", "steps": ["300K", "3M"], "version": "the -v4 envs"}
+    assert ref["BipedalWalkerHardcore-v3"]["table"] == "6" and ref["BipedalWalkerHardcore-v3"]["steps"] == ["final"]
+    assert ref["BipedalWalkerHardcore-v3"]["env"] == "BipedalWalker-hardcore" and ref["BipedalWalker-v3"]["env"] == "BipedalWalker"
+    assert ref["dmc:walker-run"]["table"] == "7" and ref["dmc:walker-run"]["steps"] == ["400K", "1M"]
+    assert ref["dm_control/quadruped-run-v0"]["env"] == "quadruped-run" and ref["InvertedPendulum-v4"] is None
+    # Table 6's claim (HA3C 316 vs No Aug. 171 on Hardcore) and Table 7's walker-run row are there.
+    assert plots.paper_numbers("BipedalWalker-hardcore", "final", "6") == {"HA3C": (316, 19), "No Aug.": (171, 21)}
+    assert plots.paper_numbers("walker-run", "400K", "7")["HA3C"] == (713.0, 41.0)
+    # Fake run folders on both suites: plot writes one panel per env with the paper's marks, labelled.
+    for env, preset, seed in (("BipedalWalkerHardcore-v3", "ha3c", 0), ("BipedalWalkerHardcore-v3", "no_aug", 0),
+                              ("dm_control/walker-run-v0", "ha3c", 1)):
+        d = tmp_path / f"{preset}_{env.replace('/', '_')}_s{seed}"
+        d.mkdir()
+        results.write_run_json(d, {"env_id": env, "preset": preset, "seed": seed})
+        results.write_evaluations(d, [{"step": s, "return_mean": -100.0 + s / 10} for s in (0, 500, 1000)])
+    groups = plots.group_runs(results.find_runs(tmp_path), "BipedalWalkerHardcore-v3")
+    ax = plots.plot_learning_curves(groups, paper_env="BipedalWalker-hardcore", paper_table="6", paper_step="final")
+    labels = sorted(t.get_text() for t in ax.texts)
+    assert labels == ["paper HA3C, Table 6, average highest return at the end of its runs (step not stated): 316",
+                      "paper No Aug., Table 6, average highest return at the end of its runs (step not stated): 171"]
+    groups = plots.group_runs(results.find_runs(tmp_path), "dm_control/walker-run-v0")
+    ax = plots.plot_learning_curves(groups, paper_env="walker-run", paper_table="7", paper_step="400K")
+    assert [t.get_text() for t in ax.texts] == ["paper HA3C, Table 7, average highest return at 400K steps: 713"]
+    plots.plot_runs_to_file([tmp_path], tmp_path / "curves.png")
+    assert (tmp_path / "curves.png").stat().st_size > 0
