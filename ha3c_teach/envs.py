@@ -101,7 +101,9 @@ def make_env(env_id: str, **kwargs) -> gym.Env:
     check_spaces(env, env_id)
     if env.observation_space.dtype != np.float32:
         # MuJoCo's states are float64; the agent, the window and the replay hold float32 anyway.
-        env = gym.wrappers.DtypeObservation(env, np.float32)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*precision lowered.*")     # the Box's bounds, +-inf for MuJoCo
+            env = gym.wrappers.DtypeObservation(env, np.float32)
     if kind in ("box2d", "dmc"):
         env = EpisodeLog(env)
     return env

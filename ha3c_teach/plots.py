@@ -76,7 +76,7 @@ def paper_reference(env_id: str) -> dict | None:
     if real.startswith(DMC_NAMESPACE):
         table, env, version = "7", base, "DeepMind Control suite"
     elif base.startswith("BipedalWalker"):
-        table, env, version = "6", "BipedalWalker-hardcore" if base == "BipedalWalkerHardcore" else base, "env version not stated"
+        table, env, version = "6", "BipedalWalker-hardcore" if base == "BipedalWalkerHardcore" else base, "version not stated"
     else:
         table, env, version = "1", base, "the -v4 envs"
     t = next(t for t in paper_results()["tables"] if t["table"] == table)
@@ -136,7 +136,7 @@ def plot_runs_to_file(paths, out: Path) -> None:
         ref = paper_reference(env)
         title = f"{env}, {steps // 1000}K steps (95% CI over seeds)"
         if ref is not None:
-            title += f"\nagainst the paper's Table {ref['table']}: {ref['env']}, {ref['version']}"
+            title += f"\npaper: Table {ref['table']}, {ref['env']} ({ref['version']})"
         plot_learning_curves(groups, ax, title=title, paper_env=ref and ref["env"],
                              paper_table=ref["table"] if ref else "1", paper_step=ref["steps"][0] if ref else "300K")
     fig.tight_layout()
