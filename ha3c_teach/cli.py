@@ -62,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--threads", type=int, default=None, help="torch CPU threads (by default torch's choice, the number of cores)")
     b.add_argument("--presets", default="ha3c,no_aug,td7,td3", help="comma-separated presets")
     b.add_argument("--amp", default="off", help="off, or bf16 to time the opt-in bf16 autocast path")
+    b.add_argument("--running-time", action="store_true",
+                   help="instead: hours per 1M env steps for each preset in --presets and each installed "
+                        "Stable-Baselines3 peer (paper H.6), from timed parts of the loop")
+    b.add_argument("--env", default="HalfCheetah-v4", help="env of --running-time (default HalfCheetah-v4, the paper's)")
+    b.add_argument("--out", type=Path, default=None, help="with --running-time: also write the result to this JSON file")
     b.add_argument("--baseline", default=None, metavar="GIT_REF",
                    help="also time the package as committed at GIT_REF (e.g. a tag or commit), interleaved with "
                         "this code in one process, and report the speed-up")
@@ -165,6 +170,16 @@ def cmd_bench(args) -> int:
     _set_threads(args.threads)
     if args.repeats < 1:
         raise ValueError(f"--repeats {args.repeats} must be >= 1")
+    if args.running_time:
+        from . import running_time
+        presets = tuple(p for p in args.presets.split(",") if not p.startswith("sb3:"))
+        peers = tuple(p for p in args.presets.split(",") if p.startswith("sb3:"))
+        res = running_time.measure(presets, peers, env_id=args.env, repeats=args.repeats, device=args.device,
+                                   progress=None if args.json else print)
+        if args.out is not None:
+            args.out.write_text(json.dumps(res, indent=1) + "\n")
+        print(json.dumps(res, indent=1) if args.json else running_time.format_table(res))
+        return 0
     res = bench.run(repeats=args.repeats, device=args.device, presets=tuple(args.presets.split(",")), amp=args.amp,
                     baseline=args.baseline)
     print(json.dumps(res, indent=1) if args.json else bench.format_table(res))

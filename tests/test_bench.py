@@ -1,4 +1,5 @@
 import json
+import pytest
 import subprocess
 import sys
 
@@ -35,3 +36,27 @@ def test_bench_baseline_with_an_unknown_revision_fails_in_one_line():
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 2
     assert len(p.stderr.strip().splitlines()) == 1 and "no-such-ref-x" in p.stderr
+
+
+def test_running_time_sum_by_hand():
+    from ha3c_teach.running_time import hours
+    # 1000 steps, 100 warm-up: 900 updates of 1 s; 1000 env steps of (0.5 + 0.25) s;
+    # evaluations at 0, 500, 1000: 3 * 2 episodes * 10 steps of (0.5 + 0.125) s.
+    expected = (900 * 1.0 + 1000 * 0.75 + 60 * 0.625) / 3600
+    assert hours(1.0, 0.25, 0.125, 0.5, start_steps=100, eval_freq=500, eval_episodes=2, T=10, steps=1000) == \
+        pytest.approx(expected)
+
+
+def test_running_time_measures_every_part_and_skips_a_missing_peer(monkeypatch):
+    from ha3c_teach import running_time
+    res = running_time.measure(presets=("td3",), peers=(), env_id="InvertedPendulum-v4", repeats=1, progress=None)
+    (row,) = res["rows"]
+    assert row["algo"] == "td3" and row["hours_per_1M"] > 0 and res["time_limit"] == 1000
+    assert all(row[k] > 0 for k in ("t_update", "t_act", "t_eval")) and res["t_env"] > 0
+    import ha3c_teach.peers as peers
+
+    def missing(algo):
+        raise RuntimeError(f"--algo {algo} needs stable-baselines3, which is not installed")
+    monkeypatch.setattr(peers, "require", missing)
+    res = running_time.measure(presets=(), peers=("sb3:sac",), env_id="InvertedPendulum-v4", repeats=1, progress=None)
+    assert res["rows"] == [] and res["skipped"][0].startswith("sb3:sac: --algo sb3:sac needs")
