@@ -444,7 +444,10 @@ def execute_run(task: dict, on_start=None) -> dict:
         elif code == 130:                              # train's exit status after a SIGINT / SIGTERM: state saved
             result.update(status="interrupted", message="stopped; re-run the sweep to continue it")
         else:
-            why = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
+            try:
+                why = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
+            except ValueError:
+                why = f"killed by signal {-code}"
             result.update(status="failed", message=f"{why}: {_error_line(log)}".rstrip(": "))
         if task.get("return_files"):
             result["files"] = {n: (d / n).read_bytes() for n in RETURNED_FILES if (d / n).exists()}
@@ -475,7 +478,7 @@ class Index:
             status = "failed"
         row.update(run=spec.folder, algo=spec.algo, env=spec.env, seed=spec.seed, steps=spec.steps,
                    set=json.dumps(dict(spec.swept), sort_keys=True), status=status, backend=self.backend,
-                   log=str(self.root / spec.folder / "train.log"))
+                   log=str((self.root / spec.folder / "train.log").resolve()))
         row.setdefault("attempts", 0)
         if state == "done":
             row["final_return"], row["best_return"] = _scores(self.root / spec.folder)
