@@ -100,3 +100,32 @@ def plot_state_maps(embeddings: dict, sets: dict, title: str = "", reward_label:
 def high_reward_share(sets: dict, threshold: float) -> dict:
     """Fraction of each set's states reached with a reward above `threshold`."""
     return {n: float((s["rewards"] > threshold).mean()) for n, s in sets.items()}
+
+
+def warmup_rows(env_id: str, seed: int, start_steps: int) -> tuple[int, np.ndarray]:
+    """Replay the training loop's warm-up and say where it ends in the replay buffer.
+
+    During the warm-up (`loop.Trainer`, docs/decisions.md D9) the actions are uniformly
+    random from NumPy's generator seeded with the run's seed, in an env reset with that
+    seed; it ends at the first episode end after `start_steps` steps.  None of this
+    depends on the preset, so runs with one seed share their warm-up.  Returns
+    (R, states): transitions stored at replay rows < R (the `rows` of
+    visited_states.npz) came from uniform random actions, and states[r] is the state
+    the buffer holds at row r < R + 1 (each episode's states, one extra row per episode)."""
+    from .envs import ActionScaler, make_env
+    env = make_env(env_id)
+    scaler = ActionScaler(env.action_space)
+    rng = np.random.default_rng(seed)
+    A = env.action_space.shape[0]
+    obs, _ = env.reset(seed=seed)
+    states, t = [obs], 0
+    while True:
+        t += 1
+        a = rng.uniform(-1.0, 1.0, A).astype(np.float32)
+        obs, _, term, trunc, _ = env.step(scaler.to_env(a))
+        states.append(obs)
+        if term or trunc:
+            if t > start_steps:
+                return len(states), np.asarray(states, dtype=np.float32)
+            obs, _ = env.reset()
+            states.append(obs)

@@ -38,3 +38,23 @@ def test_high_reward_share_and_missing_file(tmp_path):
     assert states.high_reward_share(_sets(), 1.5) == {"ha3c": 0.0, "no_aug": 1.0}
     with pytest.raises(FileNotFoundError, match="--save-states"):
         states.load_visited(tmp_path)
+
+
+def test_warmup_rows_replays_the_loops_warm_up():
+    # The training loop's own replay buffer: rows < R hold the uniform random warm-up, then the policy acts.
+    import torch
+    from ha3c_teach.config import make_config
+    from ha3c_teach.loop import Trainer
+    cfg = make_config("td3", env_id="Hopper-v4", small=True, start_steps=150, eval_freq=10_000, eval_episodes=1)
+    trainer = Trainer("Hopper-v4", cfg, steps=400, seed=3, preset="td3")
+    trainer.run()
+    R, replayed = states.warmup_rows("Hopper-v4", seed=3, start_steps=150)
+    rb = trainer.replay
+    assert 150 < R < rb.rows_written
+    assert torch.equal(rb.state[:R], torch.as_tensor(replayed[:R]))                # the same states, row by row
+    starts = rb.priority[:R] > 0                                                   # rows that start a transition
+    rng = np.random.default_rng(3)                                                 # the loop's warm-up generator
+    expected = np.stack([rng.uniform(-1, 1, 3).astype(np.float32) for _ in range(int(starts.sum()))])
+    np.testing.assert_array_equal(rb.action[:R][starts].numpy(), expected)         # the same random actions
+    after = rng.uniform(-1, 1, 3).astype(np.float32)                               # what a longer warm-up would draw
+    assert not np.array_equal(rb.action[R].numpy(), after)                         # row R: the policy acts
