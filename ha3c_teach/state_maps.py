@@ -93,7 +93,7 @@ def plot_state_maps(embeddings: dict, sets: dict, title: str = "", reward_label:
     axes[-1].legend(fontsize=8)
     axes[-1].set_title("reward histogram")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, y=1.0, va="bottom")          # above the panels' own titles (save with bbox_inches="tight")
     return fig
 
 
