@@ -603,6 +603,8 @@ def check_entropy_direction(answer) -> bool:
         agent.entropy_loss(torch.tensor(rows)).backward()
         agent.entropy_opt.step()
         truth[name] = "up" if agent.entropy_coef.item() > before else "down"
+    if unanswered(answer):
+        return not_yet(NOT_ANSWERED)
     if not isinstance(answer, dict) or set(answer) != set(truth):
         return not_yet('the answer should be a dict {"case 1": "up" or "down", "case 2": "up" or "down"}')
     given = {k: str(v).strip().lower() for k, v in answer.items()}
