@@ -118,17 +118,30 @@ def peer_parts(algo: str, env_id: str, device, repeats: int) -> dict:
             "eval_freq": c.eval_freq, "eval_episodes": c.eval_episodes, "batch_size": bs}
 
 
+def cpu_name() -> str:
+    """The CPU's model name (Linux: /proc/cpuinfo) and its core count, else the platform's word for it."""
+    import os
+    import platform
+    name = platform.processor() or platform.machine()
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{name}, {os.cpu_count()} cores"
+
+
 def measure(presets=("td3", "sac", "td7", "ha3c", "ha3c_lstm"), peers=("sb3:sac", "sb3:td3", "sb3:tqc"),
             env_id: str = "HalfCheetah-v4", repeats: int = 5, device=None, progress=print) -> dict:
     """Hours per 1M steps of env_id for each preset and each installed peer, from one process."""
-    import platform
-
     from .model_io import pick_device
     from .peers import PEERS
     dev = pick_device(device)
     t_env, T = env_step_s(env_id, repeats)
     out = {"env": env_id, "steps": STEPS, "torch": torch.__version__, "threads": torch.get_num_threads(),
-           "device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"cpu: {platform.processor() or platform.machine()}",
+           "device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"CPU: {cpu_name()}",
            "t_env": t_env, "time_limit": T, "rows": [], "skipped": []}
     jobs = [("preset", p) for p in presets] + [("peer", p) for p in peers]
     for kind, name in jobs:
