@@ -17,6 +17,7 @@ run each solution through its checker and feed each checker typical wrong answer
     notebook 04: check_lap_priority, check_lap_huber
     notebook 05: check_bootstrap_ci, check_welch_ci
     notebook 06: check_lstm_branch_params, check_entropy_direction
+    notebook 07: check_task_values, check_running_hours
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ __all__ = [
     "check_lap_priority", "check_lap_huber",
     "check_bootstrap_ci", "check_welch_ci",
     "check_lstm_branch_params", "check_entropy_direction", "ENTROPY_CASES",
+    "check_task_values", "check_running_hours",
     "CHECKERS",
 ]
 
@@ -625,6 +627,64 @@ def check_entropy_direction(answer) -> bool:
     return not_yet(f"{right} of {len(truth)} right; {hint}")
 
 
+# =============================================================== notebook 07
+TASK_VALUE_FIELDS = ("encoder_lr", "target_policy_noise", "noise_clip")
+
+
+def check_task_values(answer: dict, env_id: str = "dm_control/quadruped-run-v0") -> bool:
+    """Notebook 07, exercise 1: {preset: {field: value}} for the fields of TASK_VALUE_FIELDS, as
+    each preset trains on env_id (its preset values with the env's overrides, config.make_config)."""
+    from .config import make_config
+    if unanswered(answer) or (isinstance(answer, dict) and all(unanswered(v) for v in answer.values())):
+        return not_yet(NOT_ANSWERED)
+    if not isinstance(answer, dict) or not all(isinstance(v, dict) for v in answer.values()):
+        return not_yet("the answer should be a dict {preset: {field: value, ...}, ...}")
+    wrong, missing = [], []
+    for preset, values in answer.items():
+        cfg = make_config(preset, env_id=env_id)
+        for name in TASK_VALUE_FIELDS:
+            v = values.get(name, ...)
+            if unanswered(v):
+                missing.append(f"{preset}.{name}")
+                continue
+            try:
+                ok = math.isclose(float(v), float(getattr(cfg, name)), rel_tol=1e-9)
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                wrong.append(f"{preset}.{name}")
+    if missing:
+        return not_yet(f"still to fill in: {', '.join(missing)}")
+    if wrong:
+        return not_yet(f"not the value the preset trains with: {', '.join(wrong)}; the H.2 values go to the HA3C "
+                       "family only (config.FAMILY, config.ENV_OVERRIDES); the others keep their preset's values")
+    return correct(f"{len(answer)} presets")
+
+
+def check_running_hours(fn) -> bool:
+    """Notebook 07, exercise 2: fn(t_update, t_act, t_eval, t_env, start_steps, eval_freq,
+    eval_episodes, T) -> hours of 1M steps, compared with running_time.hours on made-up parts."""
+    from .running_time import hours
+    cases = [(0.02, 0.001, 0.0005, 0.0004, 25_000, 5_000, 10, 1000),
+             (0.005, 0.002, 0.001, 0.003, 10_000, 10_000, 5, 500),
+             (0.1, 0.0, 0.0, 0.0, 500_000, 1_000_000, 1, 1000)]          # updates alone, after a long warm-up
+    try:
+        got = [float(_call(fn, *c)) for c in cases]
+    except _Raised as e:
+        return not_yet(str(e))
+    except (TypeError, ValueError):
+        return not_yet("the function should return a number of hours")
+    truth = [hours(*c) for c in cases]
+    if all(math.isclose(g, t, rel_tol=1e-6) for g, t in zip(got, truth)):
+        return correct("all three made-up cases")
+    if math.isclose(got[0], truth[0] * 3600, rel_tol=1e-6):
+        return not_yet("the parts are in seconds; the answer is in hours")
+    if not math.isclose(got[2], truth[2], rel_tol=1e-6):
+        return not_yet("with free acting and env steps, the hours are the updates alone: one per step after start_steps")
+    return not_yet("count the evaluation steps: an evaluation at step 0 and every eval_freq steps, each of "
+                   "eval_episodes episodes of T steps, each step an env step plus a deterministic action")
+
+
 # Every checker, by notebook: the tests run each notebook's solutions through these.
 CHECKERS = {
     "00": (check_config_diff, check_history_branch_params),
@@ -634,4 +694,5 @@ CHECKERS = {
     "04": (check_lap_priority, check_lap_huber),
     "05": (check_bootstrap_ci, check_welch_ci),
     "06": (check_lstm_branch_params, check_entropy_direction),
+    "07": (check_task_values, check_running_hours),
 }

@@ -43,7 +43,7 @@ def _median_s(fn, n: int, repeats: int) -> float:
 
 def env_step_s(env_id: str, repeats: int) -> tuple[float, int]:
     """(seconds per env.step with random actions, the env's time limit T)."""
-    from .envs import make_env
+    from .envs import make_env, max_episode_steps
     env = make_env(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -54,7 +54,7 @@ def env_step_s(env_id: str, repeats: int) -> tuple[float, int]:
             env.reset()
 
     s = _median_s(step, 200, repeats)
-    T = env.spec.max_episode_steps if env.spec is not None and env.spec.max_episode_steps else 1000
+    T = max_episode_steps(env) or 1000
     env.close()
     return s, T
 

@@ -95,6 +95,8 @@ SKELETONS = [
     (ex.check_lap_priority, (placeholder,)), (ex.check_lap_huber, (placeholder,)),
     (ex.check_bootstrap_ci, (placeholder,)), (ex.check_welch_ci, (placeholder,)),
     (ex.check_lstm_branch_params, (placeholder,)), (ex.check_entropy_direction, ({"case 1": "?", "case 2": "?"},)),
+    (ex.check_task_values, ({"ha3c_lstm": {f: ... for f in ex.TASK_VALUE_FIELDS}, "td7": {f: ... for f in ex.TASK_VALUE_FIELDS}},)),
+    (ex.check_running_hours, (placeholder,)),
 ]
 
 
@@ -218,6 +220,29 @@ WRONG = {
         (ex.check_entropy_direction, ({"case 1": "up", "case 2": "down"},), "0 of 2"),
         (ex.check_entropy_direction, ({"case 1": "sideways", "case 2": "up"},), '"up" or "down"'),
         (ex.check_entropy_direction, (["up", "down"],), "dict"),
+    ],
+    "task values": [
+        # the H.2 values given to td7 too (the baselines keep theirs)
+        (ex.check_task_values, ({"td7": {"encoder_lr": 6e-4, "target_policy_noise": 0.06, "noise_clip": 0.12}},),
+         "td7.encoder_lr, td7.target_policy_noise, td7.noise_clip"),
+        # Table 5's values for ha3c_lstm, as if H.2 did not apply
+        (ex.check_task_values, ({"ha3c_lstm": {"encoder_lr": 6e-4, "target_policy_noise": 0.05, "noise_clip": 0.11}},),
+         "HA3C family only"),
+        (ex.check_task_values, ({"ha3c": {"encoder_lr": 6e-4, "target_policy_noise": ..., "noise_clip": 0.12}},),
+         "still to fill in: ha3c.target_policy_noise"),
+        (ex.check_task_values, ([0.0006, 0.06, 0.12],), "dict"),
+    ],
+    "hours": [
+        # no evaluation
+        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: ((1e6 - s0) * tu + 1e6 * (tv + ta)) / 3600,),
+         "count the evaluation"),
+        # seconds, not hours
+        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 - s0) * tu + 1e6 * (tv + ta)
+                                  + (1e6 // ef + 1) * ee * T * (tv + te),), "in hours"),
+        # an update at every step, the warm-up included
+        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 * tu + 1e6 * (tv + ta)
+                                  + (1e6 // ef + 1) * ee * T * (tv + te)) / 3600,), "one per step after start_steps"),
+        (ex.check_running_hours, (lambda *a: "soon",), "a number of hours"),
     ],
 }
 
