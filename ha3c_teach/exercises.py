@@ -147,12 +147,13 @@ def _branch_cases(kind: str):
     return cases
 
 
-def check_history_branch_params(fn) -> bool:
-    """Notebook 00, exercise B: fn(d, C=64, N=8) = trainable parameters of the CNN history
-    branch Conv2d(1 -> C, kernel (3, d)) + Linear(2C, N)."""
-    cases = _branch_cases("cnn")
+def _branch_param_round(fn, kind: str, width: str):
+    """The part the parameter-count checkers share: fn(d, <width>=m, N=N) on every size of
+    _branch_cases(kind).  Returns the verdict (a bool, already printed) when there is nothing
+    left to diagnose, else (cases, answers, which were right, a head line for the hint)."""
+    cases = _branch_cases(kind)
     try:
-        got = [_as_int(_call(fn, d, C=C, N=N)) for d, C, N, _ in cases]
+        got = [_as_int(_call(fn, d, **{width: m}, N=N)) for d, m, N, _ in cases]
     except _Raised as e:
         return not_yet(str(e))
     if got == [0] * len(cases):
@@ -160,7 +161,16 @@ def check_history_branch_params(fn) -> bool:
     ok = [g == truth for g, (*_, truth) in zip(got, cases)]
     if all(ok):
         return correct(f"right on Hopper and on {len(cases) - 1} other sizes")
-    head = f"right on {sum(ok)} of {len(cases)} sizes" + (" (Hopper included)" if ok[0] else "")
+    return cases, got, ok, f"right on {sum(ok)} of {len(cases)} sizes" + (" (Hopper included)" if ok[0] else "")
+
+
+def check_history_branch_params(fn) -> bool:
+    """Notebook 00, exercise B: fn(d, C=64, N=8) = trainable parameters of the CNN history
+    branch Conv2d(1 -> C, kernel (3, d)) + Linear(2C, N)."""
+    r = _branch_param_round(fn, "cnn", "C")
+    if isinstance(r, bool):
+        return r
+    cases, got, ok, head = r
     if ok[0]:
         hint = "right on Hopper but not at every size: write it in d, C and N (where does 128 come from?)"
     elif all(g == 3 * d * C + 2 * C * N for g, (d, C, N, _) in zip(got, cases)):
@@ -563,17 +573,10 @@ def check_welch_ci(fn, a=None, b=None) -> bool:
 def check_lstm_branch_params(fn) -> bool:
     """Notebook 06, exercise A: fn(d, H=64, N=8) = trainable parameters of the LSTM history
     branch nn.LSTM(d, H) + Linear(H, N)."""
-    cases = _branch_cases("lstm")
-    try:
-        got = [_as_int(_call(fn, d, H=H, N=N)) for d, H, N, _ in cases]
-    except _Raised as e:
-        return not_yet(str(e))
-    if got == [0] * len(cases):
-        return not_yet(NOT_ANSWERED)
-    ok = [g == truth for g, (*_, truth) in zip(got, cases)]
-    if all(ok):
-        return correct(f"right on Hopper and on {len(cases) - 1} other sizes")
-    head = f"right on {sum(ok)} of {len(cases)} sizes" + (" (Hopper included)" if ok[0] else "")
+    r = _branch_param_round(fn, "lstm", "H")
+    if isinstance(r, bool):
+        return r
+    cases, got, ok, head = r
     near = lambda f: all(g == f(d, H, N) for g, (d, H, N, _) in zip(got, cases))     # noqa: E731
     if ok[0]:
         hint = "right on Hopper but not at every size: write it in d, H and N"
