@@ -213,6 +213,10 @@ class HA3C:
         opt.zero_grad(set_to_none=True)
         loss.backward(inputs=params)
         opt.step()
+        # Under bf16 autocast, the bf16 copies of the weights are cached until the autocast block
+        # ends, and `update` is one block: drop them, so that the losses after this step read the
+        # weights it just changed, as they do in fp32.
+        torch.clear_autocast_cache()
         return loss.item()
 
     def train_step(self, replay) -> dict:

@@ -15,7 +15,8 @@ of the loop is timed on its own and the parts are added up:
 t_update: one training step at the preset's own batch size (its Config), from a filled
 replay; t_act: acting with exploration plus storing the transition; t_eval: acting
 deterministically; t_env: `env.step` itself.  Each is the median over repeats.  The peers
-from Stable-Baselines3 are timed the same way (their `train` and `predict`) when installed.
+from Stable-Baselines3 are timed through their `train` and `predict` when installed (their
+replay add is not timed: `peer_parts`).
 The parts run on the device and threads of the process; the result names them.
 """
 from __future__ import annotations
@@ -97,8 +98,9 @@ def preset_parts(preset: str, env_id: str, device, repeats: int) -> dict:
 
 
 def peer_parts(algo: str, env_id: str, device, repeats: int) -> dict:
-    """The same parts for a Stable-Baselines3 peer: `model.train` for one gradient step,
-    `model.predict` for acting (the replay add is inside SB3's collection, not timed)."""
+    """The same parts for a Stable-Baselines3 peer: `model.train` for one gradient step, averaged
+    over one actor period (`policy_delay` steps), and `model.predict` for acting.  Not timed: the
+    replay add and the rest of SB3's collection loop, so a peer's t_act is a little low."""
     from .config import Config
     from .envs import make_env
     from .peers import hyperparameters, require
@@ -109,7 +111,8 @@ def peer_parts(algo: str, env_id: str, device, repeats: int) -> dict:
     model = cls("MlpPolicy", make_env(env_id), seed=0, device=str(device), verbose=0, **kwargs)
     model.learn(total_timesteps=600)                      # 600 random transitions in the buffer
     bs = model.batch_size
-    t_update = _median_s(lambda: model.train(gradient_steps=1, batch_size=bs), 3, repeats)
+    per = int(getattr(model, "policy_delay", 1) or 1)   # one actor period, as for the presets (TD3: 2, CrossQ: 3)
+    t_update = _median_s(lambda: model.train(gradient_steps=1, batch_size=bs), per, repeats)
     obs = model.observation_space.sample()
     t_act = _median_s(lambda: model.predict(obs, deterministic=False), 50, repeats)
     t_eval = _median_s(lambda: model.predict(obs, deterministic=True), 50, repeats)
@@ -142,7 +145,7 @@ def measure(presets=("td3", "sac", "td7", "ha3c", "ha3c_lstm"), peers=("sb3:sac"
     t_env, T = env_step_s(env_id, repeats)
     out = {"env": env_id, "steps": STEPS, "torch": torch.__version__, "threads": torch.get_num_threads(),
            "device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"CPU: {cpu_name()}",
-           "t_env": t_env, "time_limit": T, "rows": [], "skipped": []}
+           "t_env": t_env, "time_limit": T, "repeats": repeats, "rows": [], "skipped": []}
     jobs = [("preset", p) for p in presets] + [("peer", p) for p in peers]
     for kind, name in jobs:
         try:

@@ -69,3 +69,28 @@ def test_each_step_computes_only_its_own_gradients(preset):
     assert seen == {"encoder": len(list(agent.encoder.parameters())), "critic": len(list(agent.critic.parameters()))}
     for name in ("critic_target", "fixed_encoder", "fixed_encoder_target", "checkpoint_actor", "checkpoint_encoder"):
         assert all(p.grad is None and not p.requires_grad for p in getattr(agent, name).parameters()), name
+
+
+def test_bf16_losses_after_a_step_read_the_stepped_weights():
+    """Under bf16 autocast, `update` is one autocast block; the actor's loss must read the critic
+    as the critic step left it, as if each loss ran in an autocast block of its own."""
+    cfg = make_config("ha3c", batch_size=8, hidden_dim=16, zs_dim=8, conv_channels=4, policy_freq=1, amp="bf16")
+    B, w = 8, cfg.window
+    g = torch.Generator().manual_seed(0)
+    batch = (torch.randn(B, w, 3, generator=g), torch.rand(B, 2, generator=g) * 2 - 1, torch.randn(B, 1, generator=g),
+             torch.randn(B, w, 3, generator=g), torch.ones(B, 1))
+    one_block, separate = build_agent(3, 2, cfg, seed=0), build_agent(3, 2, cfg, seed=0)
+    one_block.update(batch)
+    window, action, reward, next_window, not_done = batch
+    a = separate
+    a.training_steps += 1
+    cast = lambda: torch.autocast("cpu", dtype=torch.bfloat16)      # noqa: E731
+    with cast():
+        a.optimizer_step(a.encoder_opt, a.encoder_loss(window, action, next_window))
+    with cast():
+        loss, td, zs = a.critic_loss(window, action, a.td_target(reward, next_window, not_done))
+        a.optimizer_step(a.critic_opt, loss)
+    with cast():
+        a.optimizer_step(a.actor_opt, a.actor_loss(window, zs))
+    for p, q in zip(one_block.actor.parameters(), separate.actor.parameters()):
+        torch.testing.assert_close(p, q, rtol=0, atol=0)
