@@ -172,20 +172,26 @@ def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug",
     s_min, s_med = _time(lambda: rb.sample(batch), repeats * 5, dev)
     out["sample_ms"] = round(s_med * 1e3, 3)
     out["sample_share_of_update"] = round(s_med * r["updates_per_s"], 3)
-    d, A = DIMS["Hopper"]
-    win = RollingWindow(agent.cfg.window, d, device=dev)
-    obs = np.random.default_rng(0).normal(size=d).astype(np.float32)
-    w = win.reset(obs)
+    a_min, a_med = acting_cost(agent, rb, repeats, dev)
+    out["act_ms_per_step"] = round(a_med * 1e3, 3)
+    out["act_ms_per_step_best"] = round(a_min * 1e3, 3)
+    return out
+
+
+def acting_cost(agent, rb, repeats: int, device, n: int = 50) -> tuple[float, float]:
+    """(min, median) seconds per env step spent outside the env: acting with exploration on the
+    window, storing the transition and pushing the new state, over blocks of n steps."""
+    win = RollingWindow(agent.cfg.window, agent.state_dim, device=device)
+    obs = np.random.default_rng(0).normal(size=agent.state_dim).astype(np.float32)
+    win.reset(obs)
 
     def one_step():
         a = agent.act(win.current(), explore=True)
         rb.add(obs, a, 1.0, obs, False, False)
         win.push(obs)
 
-    a_min, a_med = _time(lambda: [one_step() for _ in range(50)], repeats, dev)
-    out["act_ms_per_step"] = round(a_med / 50 * 1e3, 3)
-    out["act_ms_per_step_best"] = round(a_min / 50 * 1e3, 3)
-    return out
+    t_min, t_med = _time(lambda: [one_step() for _ in range(n)], repeats, device)
+    return t_min / n, t_med / n
 
 
 def format_table(res: dict) -> str:

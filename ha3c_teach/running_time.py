@@ -30,16 +30,11 @@ import torch
 STEPS = 1_000_000
 
 
-def _median_s(fn, n: int, repeats: int) -> float:
-    """Median over `repeats` of the seconds per call of fn, called n times per repeat."""
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for _ in range(n):
-            fn()
-        ts.append((time.perf_counter() - t) / n)
-    return statistics.median(ts)
+def _median_s(fn, n: int, repeats: int, device=None) -> float:
+    """Median seconds per call of fn over `repeats` blocks of n calls (`bench._time`: one warm-up
+    block, and a device sync after each block)."""
+    from .bench import _time
+    return _time(lambda: [fn() for _ in range(n)], repeats, torch.device(device or "cpu"))[1] / n
 
 
 def env_step_s(env_id: str, repeats: int) -> tuple[float, int]:
@@ -71,28 +66,19 @@ def hours(t_update: float, t_act: float, t_eval: float, t_env: float, start_step
 def preset_parts(preset: str, env_id: str, device, repeats: int) -> dict:
     """t_update, t_act, t_eval of one preset of this package, sized for env_id."""
     from .agent import build_agent
-    from .bench import filled_replay
+    from .bench import acting_cost, filled_replay
     from .config import make_config
     from .envs import make_env
-    from .history import RollingWindow
     env = make_env(env_id)
     d, A = env.observation_space.shape[0], env.action_space.shape[0]
     env.close()
     cfg = make_config(preset, env_id=env_id)
     agent = build_agent(d, A, cfg, device=device)
     rb = filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap)
-    t_update = _median_s(lambda: agent.train_step(rb), cfg.policy_freq, repeats)
-    win = RollingWindow(cfg.window, d, device=device)
-    obs = np.random.default_rng(0).normal(size=d).astype(np.float32)
-    win.reset(obs)
-
-    def act_and_store():
-        a = agent.act(win.current(), explore=True)
-        rb.add(obs, a, 1.0, obs, False, False)
-        win.push(obs)
-
-    t_act = _median_s(act_and_store, 50, repeats)
-    t_eval = _median_s(lambda: agent.act(win.current(), explore=False, use_checkpoint=cfg.checkpoints), 50, repeats)
+    t_update = _median_s(lambda: agent.train_step(rb), cfg.policy_freq, repeats, device)
+    t_act = acting_cost(agent, rb, repeats, device)[1]
+    window = np.random.default_rng(0).normal(size=(cfg.window, d)).astype(np.float32)     # (k, d)
+    t_eval = _median_s(lambda: agent.act(window, explore=False, use_checkpoint=cfg.checkpoints), 50, repeats, device)
     return {"t_update": t_update, "t_act": t_act, "t_eval": t_eval, "start_steps": cfg.start_steps,
             "eval_freq": cfg.eval_freq, "eval_episodes": cfg.eval_episodes, "batch_size": cfg.batch_size}
 
@@ -112,10 +98,10 @@ def peer_parts(algo: str, env_id: str, device, repeats: int) -> dict:
     model.learn(total_timesteps=600)                      # 600 random transitions in the buffer
     bs = model.batch_size
     per = int(getattr(model, "policy_delay", 1) or 1)   # one actor period, as for the presets (TD3: 2, CrossQ: 3)
-    t_update = _median_s(lambda: model.train(gradient_steps=1, batch_size=bs), per, repeats)
+    t_update = _median_s(lambda: model.train(gradient_steps=1, batch_size=bs), per, repeats, device)
     obs = model.observation_space.sample()
-    t_act = _median_s(lambda: model.predict(obs, deterministic=False), 50, repeats)
-    t_eval = _median_s(lambda: model.predict(obs, deterministic=True), 50, repeats)
+    t_act = _median_s(lambda: model.predict(obs, deterministic=False), 50, repeats, device)
+    t_eval = _median_s(lambda: model.predict(obs, deterministic=True), 50, repeats, device)
     c = Config()
     return {"t_update": t_update, "t_act": t_act, "t_eval": t_eval, "start_steps": hp.get("learning_starts", 0),
             "eval_freq": c.eval_freq, "eval_episodes": c.eval_episodes, "batch_size": bs}
