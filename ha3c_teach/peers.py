@@ -176,14 +176,11 @@ class PeerRun:
         return row
 
     def info(self) -> dict:
-        from . import envs
-        from .envs import env_version
-        spec = self.env.spec
+        from .envs import env_version, max_episode_steps, suite
         p = PEERS[self.algo]
         return {
             "preset": self.algo, "env_id": self.env_id, "env_version": env_version(self.env),
-            "env_suite": envs.suite(self.env_id) if hasattr(envs, "suite") else None,
-            "env_max_episode_steps": spec.max_episode_steps if spec else None,
+            "env_suite": suite(self.env_id), "env_max_episode_steps": max_episode_steps(self.env),
             "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t,
             "finished": self.finished, "stopped": self.stopped, "budget": budget_label(self.small, self.steps, self.overrides),
             "config": self.loop, "peer": {"library": p["module"], "class": p["cls"], "policy": "MlpPolicy"},
