@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import find_runs
+from .results import load_runs
 
 # The shipped run folders live in a checkout's data/ (not installed with the package);
 # the paper's tables are package data, so they are there in any install.
@@ -125,9 +125,7 @@ def plot_runs_to_file(paths, out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    runs = [r for p in paths for r in find_runs(p)]
-    if not runs:
-        raise FileNotFoundError(f"no run folders (run.json + evaluations.csv) under {', '.join(map(str, paths))}")
+    runs = load_runs(paths)
     envs = sorted({r["info"]["env_id"] for r in runs})
     fig, axes = plt.subplots(1, len(envs), figsize=(7 * len(envs), 4), squeeze=False)
     for ax, env in zip(axes[0], envs):

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import find_runs
+from .results import load_runs
 
 DEFAULT_REPS = 2000
 METRIC_NAMES = {"iqm": "IQM", "mean": "mean", "median": "median"}
@@ -155,13 +155,6 @@ def run_label(run: dict) -> str:
         except (OSError, KeyError, ValueError, TypeError):
             pass
     return algo_tag(run["info"]["preset"])
-
-
-def load_runs(paths) -> list[dict]:
-    runs = [r for p in paths for r in find_runs(p)]
-    if not runs:
-        raise FileNotFoundError(f"no run folders (run.json + evaluations.csv) under {', '.join(map(str, paths))}")
-    return runs
 
 
 def average_highest_return(best: np.ndarray) -> dict:

@@ -102,3 +102,11 @@ def find_runs(root: str | Path) -> list[dict]:
     """Every run folder (one holding run.json and evaluations.csv) under root, sorted."""
     root = Path(root)
     return [read_run(p.parent) for p in sorted(root.rglob("run.json")) if (p.parent / "evaluations.csv").exists()]
+
+
+def load_runs(paths) -> list[dict]:
+    """Every run folder under each of `paths` (`find_runs`); FileNotFoundError when there is none."""
+    runs = [r for p in paths for r in find_runs(p)]
+    if not runs:
+        raise FileNotFoundError(f"no run folders (run.json + evaluations.csv) under {', '.join(map(str, paths))}")
+    return runs
