@@ -33,9 +33,8 @@ class TensorBoardLog:
                 w.add_scalar(f"train/{key}", value, step)
         w.add_scalar("value_clip/q_min", agent.q_min, step)            # the bounds of eq. 3's clip
         w.add_scalar("value_clip/q_max", agent.q_max, step)
-        if hasattr(agent, "running_min"):
-            w.add_scalar("value_clip/running_min", agent.running_min, step)
-            w.add_scalar("value_clip/running_max", agent.running_max, step)
+        w.add_scalar("value_clip/running_min", agent.running_min, step)
+        w.add_scalar("value_clip/running_max", agent.running_max, step)
         now = time.perf_counter()
         if self._mark is None or step < self._mark[0]:
             self._mark = (step, now)
