@@ -35,8 +35,8 @@ def lap_huber(td: torch.Tensor, threshold: float = 1.0) -> torch.Tensor:
 
 def lap_priority(td: torch.Tensor, min_priority: float, alpha: float) -> torch.Tensor:
     """LAP priority of each transition: max(|delta_1|, |delta_2|).clamp(min=P_m)^alpha (docs/decisions.md D16).
-    td: (B, 2) absolute TD errors -> (B,)."""
-    return td.max(1)[0].clamp(min=min_priority).pow(alpha)
+    td: (..., B, 2) absolute TD errors -> (..., B)."""
+    return td.amax(-1).clamp(min=min_priority).pow(alpha)
 
 
 def make_adam(params, lr: float, fused: bool) -> torch.optim.Adam:
@@ -97,7 +97,7 @@ class HA3C:
     def act(self, window, explore: bool = False, use_checkpoint: bool = False) -> np.ndarray:
         """a_t = mu(f(s_{k,t}), s_t) [+ N(0, sigma_e)], clipped to [-1, 1].
         window: (k, d) or (B, k, d) -> (A,) or (B, A)."""
-        w = torch.as_tensor(window, dtype=torch.float32, device=self.device)
+        w = torch.as_tensor(window, dtype=torch.get_default_dtype(), device=self.device)
         single = w.dim() == 2
         w = w.unsqueeze(0) if single else w
         actor = self.checkpoint_actor if use_checkpoint else self.actor
@@ -124,25 +124,42 @@ class HA3C:
         pred_next_zs = self.encoder.zsa(self.encoder.zs(window), action)
         return F.mse_loss(pred_next_zs, next_zs)
 
+    def target_noise(self, batch_size: int) -> torch.Tensor:
+        """The target-policy smoothing noise of eq. 3, clip(N(0, sigma_T), -c, c), from
+        self.generator: (B, A)."""
+        c = self.cfg
+        noise = torch.randn((batch_size, self.action_dim), generator=self.generator, device=self.device)
+        return (noise * c.target_policy_noise).clamp(-c.noise_clip, c.noise_clip)
+
     @torch.no_grad()
     def td_target(self, reward, next_window, not_done) -> torch.Tensor:
         """Eq. 3 target: r + gamma * not_done * clip(min_i Q^T_i(s', a'), Q_min, Q_max),
         a' = mu^T(s') + clip(N(0, sigma_T), -c, c), all read through sigma^T.  (B, 1).
-        The bounds are refreshed at target updates, as in TD7 (docs/decisions.md D7)."""
+        The bounds are refreshed at target updates, as in TD7 (docs/decisions.md D7); this
+        also records the running extremes of the targets that the next refresh takes."""
+        target = self.clipped_target(reward, next_window, not_done, self.target_noise(reward.shape[0]),
+                                     self.q_min, self.q_max)
+        self.track_targets(float(target.min()), float(target.max()))
+        return target
+
+    @torch.no_grad()
+    def clipped_target(self, reward, next_window, not_done, noise, q_min, q_max) -> torch.Tensor:
+        """The computation of `td_target` with its noise and bounds given: a pure function of
+        its inputs and the networks, so `multiseed.Stacked` can run it for many agents at once."""
         c = self.cfg
         s_next = next_window[:, -1]
         zs = self.fixed_encoder_target.zs(next_window) if c.encoder else None
-        noise = torch.randn((s_next.shape[0], self.action_dim), generator=self.generator, device=self.device)
-        noise = (noise * c.target_policy_noise).clamp(-c.noise_clip, c.noise_clip)
         next_action = (self.actor_target(s_next, zs) + noise).clamp(-1, 1)
         zsa = self.fixed_encoder_target.zsa(zs, next_action) if c.encoder else None
-        q_next = self.critic_target(s_next, next_action, zsa, zs).min(1, keepdim=True)[0]
+        q_next = self.critic_target(s_next, next_action, zsa, zs).min(-1, keepdim=True)[0]
         if c.value_clipping:
-            q_next = q_next.clamp(self.q_min, self.q_max)
-        target = reward + not_done * c.gamma * q_next.float()
-        self.running_max = max(self.running_max, float(target.max()))
-        self.running_min = min(self.running_min, float(target.min()))
-        return target
+            q_next = q_next.clamp(q_min, q_max)
+        return reward + not_done * c.gamma * q_next.float()
+
+    def track_targets(self, low: float, high: float) -> None:
+        """Widen the running extremes of the targets (eq. 3's next Q_min, Q_max)."""
+        self.running_max = max(self.running_max, high)
+        self.running_min = min(self.running_min, low)
 
     def critic_loss(self, window, action, target):
         """Eq. 3 loss with inputs through sigma^F.  Returns (loss, |delta| of shape (B, 2))."""
@@ -173,34 +190,40 @@ class HA3C:
         Returns the losses, the new LAP priorities (B,) and whether the targets were
         refreshed; the caller writes the priorities back to the replay buffer."""
         with self.autocast:
-            return self._update(batch)
+            return self._update(batch, OneAgent(self))
 
-    def _update(self, batch) -> dict:
+    def _update(self, batch, run: "OneAgent") -> dict:
+        """The update, in TD7's order.  `run` evaluates each loss and takes each step: on this
+        agent (`OneAgent`), or on many agents at once (`multiseed.Stacked`, one batch per agent
+        stacked along a first axis), so there is one home for the sequence."""
         window, action, reward, next_window, not_done = batch
         c = self.cfg
-        self.training_steps += 1
+        for agent in run.agents:
+            agent.training_steps += 1
         info = {}
         if c.encoder:                                          # eq. 1
-            info["encoder_loss"] = self.optimizer_step(self.encoder_opt, self.encoder_loss(window, action, next_window))
+            info["encoder_loss"] = run.step("encoder_opt", run.loss("encoder_loss", window, action, next_window))
 
-        target = self.td_target(reward, next_window, not_done)    # eq. 3
-        loss, td, zs = self.critic_loss(window, action, target)
-        info["critic_loss"] = self.optimizer_step(self.critic_opt, loss)
+        target = run.target(reward, next_window, not_done)    # eq. 3
+        loss, td, zs = run.loss("critic_loss", window, action, target)
+        info["critic_loss"] = run.step("critic_opt", loss)
         info["priority"] = lap_priority(td.float(), c.min_priority, c.alpha)     # LAP
 
         actor_updated = self.training_steps % c.policy_freq == 0
         if actor_updated:                                     # eq. 4, every t_pol steps
-            info["actor_loss"] = self.optimizer_step(self.actor_opt, self.actor_loss(window, zs))
+            info["actor_loss"] = run.step("actor_opt", run.loss("actor_loss", window, zs))
         info["actor_updated"] = actor_updated
 
         if c.target_update == "hard":                         # eq. 5, every t_tar steps
             info["targets_updated"] = self.training_steps % c.target_update_rate == 0
             if info["targets_updated"]:
-                self.update_targets()
+                for agent in run.agents:
+                    agent.update_targets()
         else:                                                 # TD3: Polyak, with the actor
             info["targets_updated"] = actor_updated
             if actor_updated:
-                self.soft_update_targets()
+                for agent in run.agents:
+                    agent.soft_update_targets()
         return info
 
     @staticmethod
@@ -262,8 +285,11 @@ class HA3C:
     _OPTS = ("actor_opt", "critic_opt", "encoder_opt")
 
     def state_dict(self) -> dict:
-        d = {name: getattr(self, name).state_dict() for name in self._NETS + self._OPTS
+        # Networks' tensors are cloned: in a many-seeds run they are views into all seeds'
+        # stacked weights (multiseed.py), and torch.save would write the whole stack.
+        d = {name: {k: v.clone() for k, v in getattr(self, name).state_dict().items()} for name in self._NETS
              if getattr(self, name, None) is not None}
+        d.update({name: getattr(self, name).state_dict() for name in self._OPTS if getattr(self, name, None) is not None})
         d["scalars"] = {"q_min": self.q_min, "q_max": self.q_max, "running_min": self.running_min,
                         "running_max": self.running_max, "training_steps": self.training_steps}
         d["generator"] = self.generator.get_state()
@@ -276,6 +302,23 @@ class HA3C:
         for key, value in d["scalars"].items():
             setattr(self, key, value)
         self.generator.set_state(d["generator"])
+
+
+class OneAgent:
+    """How `HA3C._update` evaluates its losses and takes its steps on one agent: the agent's
+    own methods and optimisers.  `multiseed.Stacked` has the same three methods for many."""
+
+    def __init__(self, agent: HA3C):
+        self.agent, self.agents = agent, (agent,)
+
+    def loss(self, name: str, *args):
+        return getattr(self.agent, name)(*args)
+
+    def target(self, reward, next_window, not_done) -> torch.Tensor:
+        return self.agent.td_target(reward, next_window, not_done)
+
+    def step(self, opt: str, loss: torch.Tensor) -> float:
+        return self.agent.optimizer_step(getattr(self.agent, opt), loss)
 
 
 # The agent families: a config's `agent` field picks the class.  Everything that builds an

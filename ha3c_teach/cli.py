@@ -37,6 +37,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--steps", type=int, default=None, help="total environment steps of the run (default 300000); "
                    "with --resume, a larger total extends the run")
     t.add_argument("--seed", type=int, default=None, help="(default 0)")
+    t.add_argument("--seeds", default=None, metavar="LIST",
+                   help="several independent seeds in this one process, e.g. 0-4 or 0,3,7: one folder per seed, "
+                        "OUT/seed<s>, and one stacked update for all seeds at a time (multiseed.py); continue them "
+                        "with --resume OUT")
+    t.add_argument("--no-stack", action="store_true",
+                   help="with --seeds: update the seeds one after the other instead of stacked (the same results "
+                        "up to float rounding; for timing comparisons)")
     t.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the run saved in DIR")
     t.add_argument("--save-every", type=int, default=10_000,
                    help="env steps between resumable states (DIR/state.pt; default 10000); a state is also saved on "
@@ -126,6 +133,8 @@ def cmd_train(args) -> int:
     command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     common = dict(progress=not args.no_progress, save_states=args.save_states, save_every=args.save_every,
                   handle_signals=True, device=args.device, tensorboard=args.tensorboard)
+    if args.seeds is not None or (args.resume is not None and _seed_folders(args.resume)):
+        return _train_seeds(args, overrides, command, common)
     if args.resume is not None:
         saved = load_state(args.resume / "state.pt")
         given = {"env": (args.env and resolve_env_id(args.env), saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
@@ -161,6 +170,72 @@ def cmd_train(args) -> int:
     if out:
         msg += f"; results in {out}"
     print(msg)
+    return 0
+
+
+def _seed_folders(root: Path) -> list[Path]:
+    """The seed<s> folders of a many-seeds run that hold a resumable state (none for a one-seed run)."""
+    if (root / "state.pt").exists():
+        return []
+    return sorted((p for p in root.glob("seed*") if (p / "state.pt").exists()), key=lambda p: int(p.name[4:] or 0))
+
+
+def _train_seeds(args, overrides, command, common) -> int:
+    """`train --seeds LIST` (and `--resume ROOT` of such a run): one Trainer per seed, run by
+    `multiseed.train_seeds`."""
+    from .loop import Trainer
+    from .model_io import load_state
+    from .multiseed import train_seeds
+    from .sweep import parse_seeds
+    common = dict(common, progress=False, handle_signals=False)
+    if args.resume is not None:
+        folders = _seed_folders(args.resume)
+        if not folders:
+            raise FileNotFoundError(f"--resume {args.resume}: no seed*/state.pt in it (a many-seeds run keeps one "
+                                    "folder per seed)")
+        if args.seeds is not None or args.seed is not None or args.small or any(v is not None for v in overrides.values()):
+            raise ValueError(f"--resume {args.resume} continues the seeds and configuration it was started with: "
+                             "drop --seeds, --seed, --small and the hyper-parameter options")
+        trainers = []
+        for folder in folders:
+            saved = load_state(folder / "state.pt")
+            t = Trainer.resume(folder, steps=args.steps, state=saved, **common)
+            t.command = (saved.get("command") or "") + f"  [resumed: {command}]"
+            trainers.append(t)
+        root = args.resume
+    else:
+        if args.seed is not None:
+            raise ValueError("give --seed or --seeds, not both")
+        seeds = parse_seeds(args.seeds)
+        args.algo, args.env = args.algo or "ha3c", args.env or "Hopper-v4"
+        args.steps = 300_000 if args.steps is None else args.steps
+        cfg = make_config(args.algo, env_id=args.env, small=args.small, **overrides)
+        root = args.out
+        if root is not None and root.exists() and not root.is_dir():
+            raise FileExistsError(f"--out {root} is a file, not a folder; choose a folder for the runs")
+        if root is not None and any((root / f"seed{s}" / name).exists() for s in seeds for name in ("run.json", "state.pt")):
+            raise FileExistsError(f"{root} already holds runs of these seeds; continue them with --resume {root}, or "
+                                  "choose another --out")
+        trainers = [Trainer(args.env, cfg, steps=args.steps, seed=s, out=None if root is None else root / f"seed{s}",
+                            preset=args.algo, budget=budget_label(args, cfg), command=command, **common) for s in seeds]
+    import signal
+    handlers = {sig: signal.signal(sig, lambda *_: [t.request_stop() for t in trainers]) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        train_seeds(trainers, progress=not args.no_progress, stack=not args.no_stack)
+    finally:
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
+    for t in trainers:
+        last = t.evaluations[-1] if t.evaluations else None
+        state = "stopped" if t.stopped else "done"
+        print(f"seed {t.seed}: {state} at step {t.t}, {t.agent.training_steps} updates"
+              + (f", last evaluation {last['return_mean']:.1f} ± {last['return_std']:.1f}" if last else ""))
+    if any(t.stopped for t in trainers):
+        if root is not None:
+            print(f"continue with: python -m ha3c_teach train --resume {root}")
+        return 130
+    if root is not None:
+        print(f"results in {root}/seed<s>")
     return 0
 
 

@@ -21,6 +21,7 @@ where the paper is silent are docs/decisions.md D9-D10.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -61,6 +62,7 @@ class Trainer:
     handle_signals: bool = False
     evaluations: list = field(default_factory=list)
     tensorboard: str | Path | None = None       # a folder: TensorBoard scalars per training step (tblog.py)
+    layout: str = "one seed in this process"    # or how `multiseed.train_seeds` ran it beside other seeds
 
     def __post_init__(self):
         if self.steps <= 0:
@@ -107,13 +109,17 @@ class Trainer:
     # -------------------------------------------------------------- training
     def _update_once(self) -> None:
         self.tracker.before_training_step(self.agent.training_steps)
-        info = self.agent.train_step(self.replay)
+        self.after_update(self.agent.train_step(self.replay))
+
+    def after_update(self, info: dict) -> None:
+        """The loop's part of one update, after the agent's (also `multiseed.train_seeds`'s)."""
         if not math.isfinite(info["critic_loss"]) or not math.isfinite(info.get("encoder_loss", 0.0)):
             raise NonFiniteLoss(f"non-finite loss at training step {self.agent.training_steps} "
                                 f"(critic {info['critic_loss']}, encoder {info.get('encoder_loss')}); the last good "
                                 "state is kept; try smaller learning rates")
         if self._tb is not None:
             self._tb.training_step(self.agent, info)
+        self.pending_updates -= 1
 
     def request_stop(self, *_) -> None:
         """Ask the loop to save a resumable state at the next safe point and return
@@ -157,6 +163,19 @@ class Trainer:
 
     def run(self) -> list[dict]:
         """Run (or continue) until `steps` env steps.  Returns the evaluations."""
+        self.begin()
+        try:
+            while self.advance():
+                pass
+        except BaseException:
+            self.end(save=False)
+            raise
+        self.end()
+        return self.evaluations
+
+    def begin(self) -> None:
+        """Set up a run or its continuation: the folder, the first episode, the progress bar,
+        the signal handlers and the TensorBoard log."""
         import signal
         from tqdm.auto import tqdm
         self._t0 = time.perf_counter()
@@ -166,63 +185,87 @@ class Trainer:
         if self.obs is None:
             self.env.action_space.seed(self.seed)
             self._start_episode()
-        old_handlers = {}
+        self._old_handlers = {}
         if self.handle_signals:
             for sig in (signal.SIGINT, signal.SIGTERM):
-                old_handlers[sig] = signal.signal(sig, self.request_stop)
-        bar = tqdm(total=self.steps, initial=self.t, disable=not self.progress, desc=f"{self.preset} {self.env_id}",
-                   unit="step", mininterval=2.0)
-        last_updates, last_time = self.agent.training_steps, time.perf_counter()
+                self._old_handlers[sig] = signal.signal(sig, self.request_stop)
+        self._bar = tqdm(total=self.steps, initial=self.t, disable=not self.progress,
+                         desc=f"{self.preset} {self.env_id}", unit="step", mininterval=2.0)
+        self._rate_mark = (self.agent.training_steps, time.perf_counter())
         if self.tensorboard is not None and self._tb is None:
             from .tblog import TensorBoardLog
             self._tb = TensorBoardLog(self.tensorboard, purge_step=self.agent.training_steps)
+
+    def advance(self) -> bool:
+        """Do the next piece of work -- an update still owed (a burst at an episode end, or
+        one step's update), an evaluation still owed, or one env step -- then the safe point.
+        False when the run has reached `steps` or stopped."""
+        with self._stop_on_non_finite():
+            if self.pending_updates > 0:
+                self._update_once()
+            elif self.eval_due:
+                self._evaluate_and_report()
+            elif self.t >= self.steps:
+                return False
+            else:
+                self._env_step()
+                self._bar.update(1)
+        self.safe_point()
+        return not self.stopped
+
+    def apply_update(self, info: dict) -> None:
+        """`advance` for an update the agent has already made (`multiseed.train_seeds`)."""
+        with self._stop_on_non_finite():
+            self.after_update(info)
+        self.safe_point()
+
+    @contextlib.contextmanager
+    def _stop_on_non_finite(self):
         try:
-            while True:
-                if self.pending_updates > 0:                 # a burst at an episode end, or one step's update
-                    self._update_once()
-                    self.pending_updates -= 1
-                elif self.eval_due:
-                    row = self.evaluate()
-                    self.eval_due = False
-                    now = time.perf_counter()
-                    ups = (self.agent.training_steps - last_updates) / max(now - last_time, 1e-9)
-                    last_updates, last_time = self.agent.training_steps, now
-                    bar.set_postfix(eval=f"{row['return_mean']:.0f}", ret=f"{self.last_return:.0f}", upd_s=f"{ups:.0f}")
-                    if self._tb is not None:
-                        self._tb.evaluation(row, ups)
-                    if self.out is not None:
-                        self.write(final=False)
-                elif self.t >= self.steps:
-                    break
-                else:
-                    self._env_step()
-                    bar.update(1)
-                # Safe point: everything above is complete.
-                if self._stop_requested or (self.out is not None and self.save_every and
-                                            self.t - self._last_save >= self.save_every and self.pending_updates == 0):
-                    if self.out is not None:
-                        self.save_state()
-                    if self._stop_requested:
-                        self.stopped = "interrupted"
-                        break
+            yield
         except NonFiniteLoss as e:
             self.stopped = f"non-finite loss: {e}"
             if self.out is not None:
                 self.write(final=False)             # marks the run as stopped; state.pt stays the last good one
             raise
-        finally:
-            bar.close()
-            if self._tb is not None:
-                self._tb.flush()
-            for sig, h in old_handlers.items():
-                signal.signal(sig, h)
+
+    def _evaluate_and_report(self) -> None:
+        row = self.evaluate()
+        self.eval_due = False
+        now, (last_updates, last_time) = time.perf_counter(), self._rate_mark
+        ups = (self.agent.training_steps - last_updates) / max(now - last_time, 1e-9)
+        self._rate_mark = (self.agent.training_steps, now)
+        self._bar.set_postfix(eval=f"{row['return_mean']:.0f}", ret=f"{self.last_return:.0f}", upd_s=f"{ups:.0f}")
+        if self._tb is not None:
+            self._tb.evaluation(row, ups)
+        if self.out is not None:
+            self.write(final=False)
+
+    def safe_point(self) -> None:
+        """Everything before is complete: save a resumable state when one is due or a stop was
+        asked for (and then stop)."""
+        if self._stop_requested or (self.out is not None and self.save_every and
+                                    self.t - self._last_save >= self.save_every and self.pending_updates == 0):
+            if self.out is not None:
+                self.save_state()
+            if self._stop_requested:
+                self.stopped = "interrupted"
+
+    def end(self, save: bool = True) -> None:
+        """Close the bar and the log, restore the signal handlers; with save (the loop ended
+        without an exception), save the state and write the results (final when complete)."""
+        import signal
+        self._bar.close()
+        if self._tb is not None:
+            self._tb.flush()
+        for sig, h in self._old_handlers.items():
+            signal.signal(sig, h)
         self.wall_s += time.perf_counter() - self._t0
         self._t0 = time.perf_counter()
-        if self.out is not None:
+        if save and self.out is not None:
             if not self.stopped:
                 self.save_state()
             self.write(final=not self.stopped)
-        return self.evaluations
 
     # ---------------------------------------------------------- resume state
     _LOOP = ("t", "allow_train", "pending_updates", "eval_due", "ep_return", "ep_steps", "last_return", "best_return")
@@ -282,7 +325,7 @@ class Trainer:
             "stopped": self.stopped, "budget": self.budget, "config": self.cfg.to_dict(),
             "env_overrides": env_overrides(self.preset, self.env_id) if self.preset in PRESETS else None,
             "device": str(self.device), "precision": "bf16 autocast" if self.cfg.amp == "bf16" else "fp32",
-            "torch_threads": torch.get_num_threads(),
+            "torch_threads": torch.get_num_threads(), "layout": self.layout,
             "packages": results.package_versions(), "git_commit": self.commit,
             "machine": results.machine(), "wall_s": round(self.wall_s + (0 if final else time.perf_counter() - self._t0), 2),
             "training_steps": self.agent.training_steps,

@@ -83,8 +83,7 @@ class SACAgent(HA3C):
         if c.value_clipping:
             v_next = v_next.clamp(self.q_min, self.q_max)
         target = reward + not_done * c.gamma * v_next
-        self.running_max = max(self.running_max, float(target.max()))
-        self.running_min = min(self.running_min, float(target.min()))
+        self.track_targets(float(target.min()), float(target.max()))
         return target
 
     def actor_loss(self, window, zs=None) -> tuple[torch.Tensor, torch.Tensor]:
@@ -102,7 +101,8 @@ class SACAgent(HA3C):
         return -(self.log_entropy_coef * (log_pi.detach() + self.target_entropy)).mean()
 
     # ----------------------------------------------------------------- update
-    def _update(self, batch) -> dict:
+    def _update(self, batch, run=None) -> dict:
+        """SAC's update on this agent (`run` is unused: SAC has no stacked many-seeds path yet)."""
         window, action, reward, next_window, not_done = batch
         c = self.cfg
         self.training_steps += 1
