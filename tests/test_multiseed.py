@@ -50,16 +50,16 @@ def _weights(agent) -> dict:
 
 @pytest.mark.parametrize("preset", ["ha3c", "td3", "copy_aug", "concat_aug"])
 def test_stacked_updates_equal_each_seeds_own_updates(float64, preset):
-    """260 updates (a target refresh at 250, actor steps, LAP priorities): every network,
+    """120 updates (target refreshes at 50 and 100, actor steps, LAP priorities): every network,
     the value-clip bounds and the replay priorities of each seed match its own updates."""
-    cfg = make_config(preset, small=True, target_update_rate=250)
+    cfg = make_config(preset, small=True, target_update_rate=50, hidden_dim=64)
     seeds = [0, 1, 2]
     alone = [build_agent(D, A, cfg, seed=s) for s in seeds]
     together = [build_agent(D, A, cfg, seed=s) for s in seeds]
     replays_alone = [_filled_replay(cfg, s) for s in seeds]
     replays_together = [_filled_replay(cfg, s) for s in seeds]
     runner = Stacked(together)
-    for _ in range(260):
+    for _ in range(120):
         infos = [a.train_step(r) for a, r in zip(alone, replays_alone)]
         stacked_infos = runner.train_step(replays_together)
     for one, other in zip(infos, stacked_infos):
@@ -71,12 +71,13 @@ def test_stacked_updates_equal_each_seeds_own_updates(float64, preset):
             torch.testing.assert_close(wa[key], wb[key], rtol=1e-9, atol=1e-10, msg=key)
         assert (a.q_min, a.q_max, a.training_steps) == pytest.approx((b.q_min, b.q_max, b.training_steps), rel=1e-9)
         torch.testing.assert_close(ra.priority, rb.priority, rtol=1e-7, atol=1e-9)
+        assert ra.max_priority == pytest.approx(rb.max_priority, rel=1e-7)
     # The seeds did not collapse into one: their weights differ.
     assert not torch.allclose(_weights(together[0])["critic.layers.0.weight"], _weights(together[1])["critic.layers.0.weight"])
 
 
 def _trainers(seeds, steps=1300, preset="ha3c"):
-    cfg = make_config(preset, env_id="InvertedPendulum-v4", small=True, eval_freq=650)
+    cfg = make_config(preset, env_id="InvertedPendulum-v4", small=True, eval_freq=650, hidden_dim=64)
     return [Trainer("InvertedPendulum-v4", cfg, steps=steps, seed=s, progress=False) for s in seeds]
 
 
