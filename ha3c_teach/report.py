@@ -219,7 +219,8 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
         pairs = _pairs(algos, compare)
         for x, y in pairs:
             p = probability_of_improvement(groups[(env, x)][score], groups[(env, y)][score], reps, level, seed)
-            summary["probability_of_improvement"].append({"env": env, "x": x, "y": y, **p})
+            diff = dict(zip(("point", "low", "high"), difference_ci(groups[(env, x)][score], groups[(env, y)][score], level)))
+            summary["probability_of_improvement"].append({"env": env, "x": x, "y": y, **p, "welch_difference": diff})
         summary["profiles"][env] = performance_profiles(
             {a: groups[(env, a)][score] for a in algos},
             taus=np.linspace(min(groups[(env, a)][score].min() for a in algos),
@@ -252,9 +253,11 @@ def format_table(summary: dict) -> str:
                  f"(docs/decisions.md D18); IQM and mean: rliable, stratified bootstrap, {summary['reps']} resamples, "
                  f"scores = {summary['score_definition']}")
     if summary["probability_of_improvement"]:
-        lines.append(f"probability of improvement ({s} scores, {pct} CI):")
+        lines.append(f"probability of improvement and difference of mean {s} scores ({pct} CIs):")
         for p in summary["probability_of_improvement"]:
-            lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]")
+            d = p["welch_difference"]
+            lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]; "
+                         f"mean difference {d['point']:.1f} [{d['low']:.1f}, {d['high']:.1f}] (Welch)")
     for g in summary["groups"]:
         if g["excluded_short_runs"]:
             lines.append(f"note: {g['env']} {g['algorithm']}: {len(g['excluded_short_runs'])} run(s) stop before step "

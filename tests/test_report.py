@@ -85,6 +85,8 @@ def test_report_on_run_folders(tmp_path, capsys):
     assert groups["td3"]["final_return"]["mean"] == pytest.approx((5 + 12 + 9 + 2) / 4)
     (poi,) = out["probability_of_improvement"]
     assert (poi["x"], poi["y"], poi["point"]) == ("ha3c", "td3", 1.0)
+    assert poi["welch_difference"]["point"] == pytest.approx(130 / 3 - 7)          # Welch: difference of the final means
+    assert poi["welch_difference"]["low"] < 130 / 3 - 7 < poi["welch_difference"]["high"]
     assert len(out["figures"]) == 3 and all((tmp_path / "fig" / f.split("/")[-1]).exists() for f in out["figures"])
     # --step and --score best: the highest evaluation up to step 1000
     assert main(["report", str(root), "--json", "--reps", "100", "--no-figures", "--step", "1000", "--score", "best"]) == 0
@@ -94,7 +96,7 @@ def test_report_on_run_folders(tmp_path, capsys):
     # the table
     assert main(["report", str(root), "--reps", "100", "--no-figures"]) == 0
     table = capsys.readouterr().out
-    assert "avg highest return" in table and "60.0 ± 21.6" in table and "P(ha3c > td3) = 1.00" in table
+    assert "avg highest return" in table and "60.0 ± 21.6" in table and "P(ha3c > td3) = 1.00" in table and "(Welch)" in table
 
 
 @pytest.mark.parametrize("args,message", [
