@@ -39,6 +39,24 @@ def lap_priority(td: torch.Tensor, min_priority: float, alpha: float) -> torch.T
     return td.amax(-1).clamp(min=min_priority).pow(alpha)
 
 
+def native_bf16(device) -> bool:
+    """Whether `device` computes in bf16 natively: a CUDA GPU of compute capability 8.0 or
+    more (Ampere and later), or a CPU with AVX512-BF16 or AMX-BF16 instructions (Linux's
+    /proc/cpuinfo flags; False where they cannot be read).  amp=auto uses bf16 there
+    (docs/decisions.md D33)."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.get_device_capability(device)[0] >= 8
+    if device.type != "cpu":
+        return False
+    try:
+        with open("/proc/cpuinfo") as fh:
+            flags = next((line.split(":", 1)[1].split() for line in fh if line.startswith("flags")), [])
+    except OSError:
+        return False
+    return "avx512_bf16" in flags or "amx_bf16" in flags
+
+
 def make_adam(params, lr: float, fused: bool) -> torch.optim.Adam:
     """Adam; fused=True uses torch's fused kernel (one kernel for all parameters) where
     this torch build has one for the device, else the foreach implementation."""
@@ -85,8 +103,9 @@ class HA3C:
                     self.fixed_encoder_target, self.checkpoint_encoder):
             if net is not None:
                 net.requires_grad_(False)
-        # Opt-in bf16 autocast for the forward passes (CPUs with AMX, GPUs); losses stay fp32.
-        self.autocast = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.amp == "bf16")
+        # bf16 autocast of the forward passes (amp=bf16, or auto on native-bf16 hardware); losses stay fp32.
+        self.bf16 = cfg.amp == "bf16" or (cfg.amp == "auto" and native_bf16(self.device))
+        self.autocast = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16)
         # Value clipping (eq. 3): bounds in use, and the running extremes of the targets.
         self.q_min, self.q_max = 0.0, 0.0
         self.running_min, self.running_max = 1e8, -1e8

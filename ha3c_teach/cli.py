@@ -68,12 +68,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--device", default="auto", help="auto (the default: CUDA when present, else CPU), cpu, cuda, ...")
     b.add_argument("--threads", type=int, default=None, help="torch CPU threads (by default torch's choice, the number of cores)")
     b.add_argument("--presets", default="ha3c,no_aug,td7,td3", help="comma-separated presets")
-    b.add_argument("--amp", default="off", help="off, or bf16 to time the opt-in bf16 autocast path")
+    b.add_argument("--amp", default="off", help="off (fp32, the default here), or bf16 to time the bf16 autocast path")
     b.add_argument("--running-time", action="store_true",
                    help="instead: hours per 1M env steps for each preset in --presets and each installed "
                         "Stable-Baselines3 peer (paper H.6), from timed parts of the loop")
+    b.add_argument("--seeds", type=int, default=None, metavar="S",
+                   help="instead: update throughput of S seeds stacked in one process (train --seeds) against S "
+                        "separate processes and against one process updating them in turn (bench_seeds.py)")
     b.add_argument("--env", default="HalfCheetah-v4", help="env of --running-time (default HalfCheetah-v4, the paper's)")
-    b.add_argument("--out", type=Path, default=None, help="with --running-time: also write the result to this JSON file")
+    b.add_argument("--out", type=Path, default=None, help="with --running-time or --seeds: also write the result to this "
+                   "JSON file")
     b.add_argument("--baseline", default=None, metavar="GIT_REF",
                    help="also time the package as committed at GIT_REF (e.g. a tag or commit), interleaved with "
                         "this code in one process, and report the speed-up")
@@ -102,7 +106,7 @@ def budget_label(args, cfg: Config) -> str:
     if args.small:
         return "small (--small): not the paper's budget"
     paper = make_config(args.algo, env_id=args.env)
-    changed = sorted(k for k, v in cfg.to_dict().items() if paper.to_dict()[k] != v)
+    changed = sorted(k for k, v in cfg.to_dict().items() if paper.to_dict()[k] != v and k != "amp")   # not a budget
     if not changed and args.steps >= 300_000:
         return "paper"
     parts = ([f"{args.steps} steps"] if args.steps < 300_000 else []) + [f"{k}={getattr(cfg, k)}" for k in changed]
@@ -130,6 +134,8 @@ def cmd_train(args) -> int:
         if value < 0:
             raise ValueError(f"{flag} {value} must be >= 0")
     overrides = {f.name: getattr(args, f.name) for f in fields(Config)}
+    if overrides["amp"] is None and not args.small and args.resume is None:
+        overrides["amp"] = "auto"          # bf16 on native-bf16 hardware, else fp32 (docs/decisions.md D33)
     command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     common = dict(progress=not args.no_progress, save_states=args.save_states, save_every=args.save_every,
                   handle_signals=True, device=args.device, tensorboard=args.tensorboard)
@@ -245,6 +251,15 @@ def cmd_bench(args) -> int:
     _set_threads(args.threads)
     if args.repeats < 1:
         raise ValueError(f"--repeats {args.repeats} must be >= 1")
+    if args.seeds is not None:
+        from . import bench_seeds
+        res = bench_seeds.run(tuple(args.presets.split(",")), seeds=args.seeds, batches=(256, 512),
+                              seconds=max(2.0, 2.0 * args.repeats), device=args.device if args.device != "auto" else "cpu",
+                              amp=args.amp, progress=None if args.json else print)
+        if args.out is not None:
+            args.out.write_text(json.dumps(res, indent=1) + "\n")
+        print(json.dumps(res, indent=1) if args.json else bench_seeds.format_table(res))
+        return 0
     if args.running_time:
         from . import running_time
         presets = tuple(p for p in args.presets.split(",") if not p.startswith("sb3:"))

@@ -64,7 +64,9 @@ class Config:
     checkpoint_reset_weight: float = field(default=0.9, metadata={"help": "the best minimum return is scaled by this at T_ear (TD7)"})
     # --- Speed (no effect on the algorithm) ---------------------------------
     fused_adam: bool = field(default=True, metadata={"help": "fused Adam kernel where available (else foreach)"})
-    amp: str = field(default="off", metadata={"help": "off, or bf16: bf16 autocast of the forward passes (opt-in; CPUs with AMX, GPUs)"})
+    amp: str = field(default="off", metadata={"help": "off (fp32), bf16 (bf16 autocast of the forward passes), or auto: "
+                                              "bf16 where the hardware has native bf16 (agent.native_bf16), else "
+                                              "off; `train` uses auto unless --small or --amp is given"})
     # --- Training loop (Algorithm 1, App. G) -------------------------------
     start_steps: int = field(default=25_000, metadata={"help": "steps of uniformly random actions before learning"})
     eval_freq: int = field(default=5_000, metadata={"help": "environment steps between evaluations"})
@@ -115,8 +117,8 @@ def validate(c: Config) -> None:
         raise ValueError(f"start_steps={c.start_steps} must be >= 0")
     if not 0 < c.gamma <= 1:
         raise ValueError(f"gamma={c.gamma} must lie in (0, 1]")
-    if c.amp not in ("off", "bf16"):
-        raise ValueError(f"amp={c.amp!r} must be 'off' or 'bf16'")
+    if c.amp not in ("off", "bf16", "auto"):
+        raise ValueError(f"amp={c.amp!r} must be 'off', 'bf16' or 'auto'")
     if c.target_update not in ("hard", "soft"):
         raise ValueError(f"target_update={c.target_update!r} must be 'hard' or 'soft'")
     if not c.encoder and c.history != "none":

@@ -324,7 +324,7 @@ class Trainer:
             "command": self.command, "seed": self.seed, "steps": self.steps, "steps_done": self.t, "finished": final,
             "stopped": self.stopped, "budget": self.budget, "config": self.cfg.to_dict(),
             "env_overrides": env_overrides(self.preset, self.env_id) if self.preset in PRESETS else None,
-            "device": str(self.device), "precision": "bf16 autocast" if self.cfg.amp == "bf16" else "fp32",
+            "device": str(self.device), "precision": "bf16 autocast" if self.agent.bf16 else "fp32",
             "torch_threads": torch.get_num_threads(), "layout": self.layout,
             "packages": results.package_versions(), "git_commit": self.commit,
             "machine": results.machine(), "wall_s": round(self.wall_s + (0 if final else time.perf_counter() - self._t0), 2),

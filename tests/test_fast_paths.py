@@ -94,3 +94,36 @@ def test_bf16_losses_after_a_step_read_the_stepped_weights():
         a.optimizer_step(a.actor_opt, a.actor_loss(window, zs))
     for p, q in zip(one_block.actor.parameters(), separate.actor.parameters()):
         torch.testing.assert_close(p, q, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("flags, native", [("fpu avx512f avx512_bf16 sse", True), ("fpu amx_bf16 amx_tile", True),
+                                           ("fpu avx2 avx512f", False)])
+def test_amp_auto_is_bf16_only_on_native_bf16_cpus(monkeypatch, tmp_path, flags, native):
+    import builtins
+    from ha3c_teach import agent as agent_module
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
+    real_open = builtins.open
+    monkeypatch.setattr(builtins, "open", lambda f, *a, **k: real_open(cpuinfo if f == "/proc/cpuinfo" else f, *a, **k))
+    assert agent_module.native_bf16("cpu") is native
+    cfg = make_config("td3", hidden_dim=8, amp="auto")
+    assert build_agent(3, 2, cfg).bf16 is native
+    assert build_agent(3, 2, make_config("td3", hidden_dim=8, amp="off")).bf16 is False
+    assert build_agent(3, 2, make_config("td3", hidden_dim=8, amp="bf16")).bf16 is True
+
+
+def test_train_takes_auto_precision_unless_small(tmp_path):
+    """`train` defaults to amp=auto (bf16 on native-bf16 hardware); --small stays fp32; run.json says which."""
+    import json
+    from ha3c_teach.agent import native_bf16
+    from ha3c_teach.cli import main
+    common = ["train", "--algo", "td3", "--env", "InvertedPendulum-v4", "--no-progress", "--save-states", "0",
+              "--hidden-dim", "16"]
+    assert main(common + ["--steps", "30", "--start-steps", "10", "--eval-freq", "30", "--eval-episodes", "1",
+                          "--out", str(tmp_path / "auto")]) == 0
+    assert main(common + ["--small", "--steps", "30", "--out", str(tmp_path / "small")]) == 0
+    auto = json.loads((tmp_path / "auto" / "run.json").read_text())
+    small = json.loads((tmp_path / "small" / "run.json").read_text())
+    assert auto["config"]["amp"] == "auto" and auto["precision"] == ("bf16 autocast" if native_bf16("cpu") else "fp32")
+    assert small["config"]["amp"] == "off" and small["precision"] == "fp32"
+    assert "amp" not in auto["budget"]
