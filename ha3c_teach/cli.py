@@ -181,14 +181,23 @@ def cmd_train(args) -> int:
 
 def _seed_folders(root: Path) -> list[Path]:
     """The seed<s> folders of a many-seeds run that hold a resumable state (none for a one-seed run)."""
+    import re
     if (root / "state.pt").exists():
         return []
-    return sorted((p for p in root.glob("seed*") if (p / "state.pt").exists()), key=lambda p: int(p.name[4:] or 0))
+    folders = [p for p in root.glob("seed*") if re.fullmatch(r"seed\d+", p.name) and
+               ((p / "state.pt").exists() or (p / "run.json").exists())]
+    return sorted(folders, key=lambda p: int(p.name[4:]))
+
+
+def _per_seed(common: dict, name: str) -> dict:
+    """A seed's Trainer options: its own TensorBoard folder, DIR/seed<s>."""
+    return dict(common, tensorboard=None if common.get("tensorboard") is None else Path(common["tensorboard"]) / name)
 
 
 def _train_seeds(args, overrides, command, common) -> int:
     """`train --seeds LIST` (and `--resume ROOT` of such a run): one Trainer per seed, run by
     `multiseed.train_seeds`."""
+    from .envs import resolve_env_id
     from .loop import Trainer
     from .model_io import load_state
     from .multiseed import train_seeds
@@ -202,10 +211,17 @@ def _train_seeds(args, overrides, command, common) -> int:
         if args.seeds is not None or args.seed is not None or args.small or any(v is not None for v in overrides.values()):
             raise ValueError(f"--resume {args.resume} continues the seeds and configuration it was started with: "
                              "drop --seeds, --seed, --small and the hyper-parameter options")
+        missing = [f.name for f in folders if not (f / "state.pt").exists()]
+        if missing:
+            raise FileNotFoundError(f"--resume {args.resume}: {', '.join(missing)} saved no state.pt (stopped before its "
+                                    "first save); move it away to resume the others, or start again")
         trainers = []
         for folder in folders:
             saved = load_state(folder / "state.pt")
-            t = Trainer.resume(folder, steps=args.steps, state=saved, **common)
+            if (args.env and resolve_env_id(args.env) != saved["env_id"]) or (args.algo and args.algo != saved["preset"]):
+                raise ValueError(f"--resume {args.resume} was started with --algo {saved['preset']} --env "
+                                 f"{saved['env_id']}: drop --algo and --env, or start a new run")
+            t = Trainer.resume(folder, steps=args.steps, state=saved, **_per_seed(common, folder.name))
             t.command = (saved.get("command") or "") + f"  [resumed: {command}]"
             trainers.append(t)
         root = args.resume
@@ -223,11 +239,12 @@ def _train_seeds(args, overrides, command, common) -> int:
             raise FileExistsError(f"{root} already holds runs of these seeds; continue them with --resume {root}, or "
                                   "choose another --out")
         trainers = [Trainer(args.env, cfg, steps=args.steps, seed=s, out=None if root is None else root / f"seed{s}",
-                            preset=args.algo, budget=budget_label(args, cfg), command=command, **common) for s in seeds]
+                            preset=args.algo, budget=budget_label(args, cfg), command=command,
+                            **_per_seed(common, f"seed{s}")) for s in seeds]
     import signal
     handlers = {sig: signal.signal(sig, lambda *_: [t.request_stop() for t in trainers]) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        train_seeds(trainers, progress=not args.no_progress, stack=not args.no_stack)
+        counts = train_seeds(trainers, progress=not args.no_progress, stack=not args.no_stack)
     finally:
         for sig, h in handlers.items():
             signal.signal(sig, h)
@@ -236,6 +253,10 @@ def _train_seeds(args, overrides, command, common) -> int:
         state = "stopped" if t.stopped else "done"
         print(f"seed {t.seed}: {state} at step {t.t}, {t.agent.training_steps} updates"
               + (f", last evaluation {last['return_mean']:.1f} ± {last['return_std']:.1f}" if last else ""))
+    if counts["non_finite"]:
+        print(f"error: seed(s) {', '.join(map(str, counts['non_finite']))} stopped on a non-finite loss (their run.json "
+              "says where); the other seeds finished", file=sys.stderr)
+        return 2
     if any(t.stopped for t in trainers):
         if root is not None:
             print(f"continue with: python -m ha3c_teach train --resume {root}")

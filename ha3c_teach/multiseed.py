@@ -149,50 +149,89 @@ class Stacked:
         return infos
 
 
-def train_seeds(trainers, progress: bool = True, stack: bool = True) -> None:
+def train_seeds(trainers, progress: bool = True, stack: bool = True) -> dict:
     """Run the Trainers (one per seed, same config) to their ends in lock step, one stacked
     update for all seeds that owe one (see the module docstring).  stack=False (or a config
-    without a stacked path) runs each seed's updates on its own, in the same order."""
+    without a stacked path) runs each seed's updates on its own, in the same order.
+
+    The seeds' resumable states are saved together (every save_every env steps of the
+    furthest seed, and on a stop), so that a resumed run starts in lock step again.  A seed
+    whose loss turns non-finite stops (its run.json says so); the others go on without it.
+    Returns counts: updates done, how many of them stacked, seeds stopped on a non-finite loss."""
     from tqdm.auto import tqdm
+    from .loop import NonFiniteLoss
     why = can_stack(trainers[0].cfg) if stack else "stacking off"
     runner = Stacked([t.agent for t in trainers]) if why is None and len(trainers) > 1 else None
-    total = sum(t.steps for t in trainers)
-    bar = tqdm(total=total, initial=sum(t.t for t in trainers), disable=not progress, unit="step", mininterval=2.0,
-               desc=f"{trainers[0].preset} {trainers[0].env_id} x{len(trainers)} seeds")
+    bar = tqdm(total=sum(t.steps for t in trainers), initial=sum(t.t for t in trainers), disable=not progress,
+               unit="step", mininterval=2.0, desc=f"{trainers[0].preset} {trainers[0].env_id} x{len(trainers)} seeds")
     seeds = ", ".join(str(t.seed) for t in trainers)
-    for t in trainers:
-        t.layout = (f"{len(trainers)} seeds in one process ({seeds}), " +
-                    ("stacked updates" if runner is not None else "updates one seed after the other"))
-        t.begin()
+    save_every = trainers[0].save_every
+    counts = {"updates": 0, "stacked": 0, "non_finite": []}
+    begun = []
+
+    def guarded(t, fn, *args):
+        try:
+            return fn(*args)
+        except NonFiniteLoss:                      # t is marked stopped and its run.json written
+            counts["non_finite"].append(t.seed)
+            return False
+
     t0 = time.perf_counter()
     try:
+        for t in trainers:
+            t.layout = f"{len(trainers)} seeds in one process ({seeds})"
+            t.handle_signals, t.save_every = False, 0          # stops and saves are taken here, for all seeds at once
+            t.begin()
+            begun.append(t)
         while True:
             for t in trainers:                     # each seed runs until it owes an update or is done
                 while t.pending_updates == 0 and not t.stopped:
                     before = t.t
-                    more = t.advance()
+                    more = guarded(t, t.advance)
                     bar.update(t.t - before)
                     if not more:
                         break
-            owing = [t for t in trainers if t.pending_updates > 0 and not t.stopped]
+            live = [t for t in trainers if not t.stopped]
+            if any(t._stop_requested for t in trainers):       # a stop: every seed saves where it is
+                for t in live:
+                    if not t._stop_requested:
+                        t.request_stop()
+                    t.safe_point()
+                break
+            owing = [t for t in live if t.pending_updates > 0]
             if not owing:
                 break
+            before = sum(t.agent.training_steps for t in owing)
             if runner is not None and len(owing) == len(trainers) and len({t.agent.training_steps for t in owing}) == 1:
                 for t in owing:                    # what Trainer._update_once does around the agent's update
                     t.tracker.before_training_step(t.agent.training_steps)
                 for t, info in zip(owing, runner.train_step([t.replay for t in owing])):
-                    t.apply_update(info)
+                    guarded(t, t.apply_update, info)
+                counts["stacked"] += len(owing)
             else:                                  # the tail of a run (some seeds done), or no stacked path
                 for t in owing:
-                    t.advance()
+                    guarded(t, t.advance)
+            counts["updates"] += sum(t.agent.training_steps for t in owing) - before
+            if save_every and any(t.out is not None and t.t - t._last_save >= save_every for t in live):
+                for t in live:
+                    if t.out is not None and not t.stopped:
+                        t.save_state()
     except BaseException:
         bar.close()
-        for t in trainers:
+        for t in begun:
+            t.save_every = save_every
             t.end(save=False)
         raise
     bar.close()
     for t in trainers:
-        t.end()
+        t.save_every = save_every
+        t.layout += (f", stacked updates ({counts['stacked']} of the {counts['updates']} updates of its last session)"
+                     if runner is not None else ", updates one seed after the other")
+        if not (t.stopped or "").startswith("non-finite"):
+            t.end()
+        else:
+            t.end(save=False)
     if progress:
-        rate = sum(t.agent.training_steps for t in trainers) / max(time.perf_counter() - t0, 1e-9)
-        print(f"{len(trainers)} seeds: {rate:.1f} updates/s in all")
+        rate = counts["updates"] / max(time.perf_counter() - t0, 1e-9)
+        print(f"{len(trainers)} seeds: {rate:.1f} updates/s in all, {counts['stacked']} of {counts['updates']} stacked")
+    return counts

@@ -125,6 +125,8 @@ def parse_seeds(text) -> list[int]:
         seeds = [int(s) for s in items]
     except (TypeError, ValueError):
         raise SweepError(f"--seeds {text}: seeds are integers, e.g. --seeds 0,1,2 or --seeds 0-9") from None
+    if not seeds:
+        raise SweepError(f"--seeds {text}: no seeds (a range runs low-high, e.g. --seeds 0-9)")
     if len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds):
         raise SweepError(f"--seeds {text}: seeds must be distinct integers >= 0")
     return seeds

@@ -85,8 +85,9 @@ def test_many_seeds_run_equals_separate_runs(float64):
     """The whole loop (warm-up, bursts at episode ends, evaluations) with 2 seeds stacked
     gives each seed the evaluations and weights of its own run."""
     together = _trainers([0, 3])
-    train_seeds(together, progress=False)
-    assert "stacked" in together[0].layout
+    counts = train_seeds(together, progress=False)
+    assert "stacked updates" in together[0].layout
+    assert counts["stacked"] > 0.9 * counts["updates"] and counts["updates"] == sum(t.agent.training_steps for t in together)
     for t in together:
         alone = _trainers([t.seed])[0]
         alone.run()
@@ -143,8 +144,39 @@ def test_cli_seeds_write_one_folder_per_seed_and_resume(tmp_path, capsys):
     assert "seed 1: done at step 1300" in capsys.readouterr().out
 
 
+def test_a_stop_in_a_burst_resumes_in_lock_step(tmp_path):
+    """A stop while seeds owe a burst saves every seed where it is (no extra update for
+    some), so the resumed run stacks again; the saves are taken together."""
+    cfg = make_config("ha3c", env_id="InvertedPendulum-v4", small=True, hidden_dim=32)
+    make = lambda s: Trainer("InvertedPendulum-v4", cfg, steps=1400, seed=s, progress=False,  # noqa: E731
+                             out=tmp_path / f"seed{s}", save_states=0)
+    trainers = [make(0), make(1)]
+    real = Stacked.train_step
+    calls = []
+
+    def stop_after_a_few(self, replays):
+        calls.append(1)
+        if len(calls) == 30:
+            trainers[0].request_stop()
+        return real(self, replays)
+    Stacked.train_step = stop_after_a_few
+    try:
+        train_seeds(trainers, progress=False)
+    finally:
+        Stacked.train_step = real
+    assert all(t.stopped == "interrupted" for t in trainers)
+    steps = {t.agent.training_steps for t in trainers}
+    assert steps == {30} and any(t.pending_updates > 0 for t in trainers)
+    resumed = [Trainer.resume(tmp_path / f"seed{s}", progress=False, save_states=0) for s in (0, 1)]
+    assert {t.agent.training_steps for t in resumed} == {30}
+    counts = train_seeds(resumed, progress=False)
+    assert counts["stacked"] > 0.9 * counts["updates"] > 0 and all(json.loads(
+        (tmp_path / f"seed{s}" / "run.json").read_text())["finished"] for s in (0, 1))
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--seed", "3"], "not both"),
+    (["--seeds", "5-3"], "no seeds"),
     (["--resume", "RUNS", "--k", "4"], "continues the seeds"),
 ])
 def test_cli_seeds_refusals(tmp_path, capsys, extra, message):
@@ -155,7 +187,8 @@ def test_cli_seeds_refusals(tmp_path, capsys, extra, message):
         capsys.readouterr()
         args = ["train"] + [str(root) if e == "RUNS" else e for e in extra]
     else:
-        args = ["train", "--env", "InvertedPendulum-v4", "--seeds", "0-1", "--steps", "10"] + extra
+        args = ["train", "--env", "InvertedPendulum-v4", "--steps", "10"] + (extra if "--seeds" in extra else
+                                                                            ["--seeds", "0-1"] + extra)
     assert main(args) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
