@@ -17,7 +17,7 @@ run each solution through its checker and feed each checker typical wrong answer
     notebook 04: check_lap_priority, check_lap_huber
     notebook 05: check_bootstrap_ci, check_welch_ci
     notebook 06: check_lstm_branch_params, check_entropy_direction
-    notebook 07: check_task_values, check_running_hours
+    notebook 07: check_task_values, check_running_hours, check_stacked_linear
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ __all__ = [
     "check_lap_priority", "check_lap_huber",
     "check_bootstrap_ci", "check_welch_ci",
     "check_lstm_branch_params", "check_entropy_direction", "ENTROPY_CASES",
-    "check_task_values", "check_running_hours",
+    "check_task_values", "check_running_hours", "check_stacked_linear",
     "CHECKERS",
 ]
 
@@ -688,6 +688,32 @@ def check_running_hours(fn) -> bool:
                    "eval_episodes episodes of T steps, each step an env step plus a deterministic action")
 
 
+def check_stacked_linear(fn) -> bool:
+    """Notebook 07, exercise 3: fn(x (S, B, i), weight (S, o, i), bias (S, o)) -> (S, B, o), seed s
+    computing F.linear(x[s], weight[s], bias[s]); compared with that loop."""
+    import torch
+    import torch.nn.functional as F
+    g = torch.Generator().manual_seed(7)
+    S, B, i, o = 3, 5, 4, 2
+    x, w, b = torch.randn(S, B, i, generator=g), torch.randn(S, o, i, generator=g), torch.randn(S, o, generator=g)
+    truth = torch.stack([F.linear(x[s], w[s], b[s]) for s in range(S)])
+    try:
+        got = _call(fn, x, w, b)
+        no_bias = _call(fn, x, w, torch.zeros_like(b))
+    except _Raised as e:
+        return not_yet(str(e) + " (each seed: x[s] @ weight[s].T + bias[s]; torch.baddbmm or torch.einsum do all at once)")
+    if not isinstance(got, torch.Tensor) or tuple(got.shape) != (S, B, o):
+        shape = tuple(got.shape) if isinstance(got, torch.Tensor) else type(got).__name__
+        return not_yet(f"the output should have shape (S, B, out) = {(S, B, o)}, got {shape}")
+    if torch.allclose(got, truth, atol=1e-5):
+        return correct("each seed's layer, all seeds in one call")
+    if torch.allclose(no_bias, truth - b[:, None, :], atol=1e-5):
+        return not_yet("the weights are right; add each seed's bias, bias[s], to its rows")
+    if torch.allclose(got[1:], torch.stack([F.linear(x[s], w[0], b[0]) for s in range(1, S)]), atol=1e-5):
+        return not_yet("seed s must use its own weight[s] and bias[s], not seed 0's")
+    return not_yet("seed s's output is x[s] @ weight[s].T + bias[s]: transpose each seed's weight (out, in) to (in, out)")
+
+
 # Every checker, by notebook: the tests run each notebook's solutions through these.
 CHECKERS = {
     "00": (check_config_diff, check_history_branch_params),
@@ -697,5 +723,5 @@ CHECKERS = {
     "04": (check_lap_priority, check_lap_huber),
     "05": (check_bootstrap_ci, check_welch_ci),
     "06": (check_lstm_branch_params, check_entropy_direction),
-    "07": (check_task_values, check_running_hours),
+    "07": (check_task_values, check_running_hours, check_stacked_linear),
 }

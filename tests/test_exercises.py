@@ -97,6 +97,7 @@ SKELETONS = [
     (ex.check_lstm_branch_params, (placeholder,)), (ex.check_entropy_direction, ({"case 1": "?", "case 2": "?"},)),
     (ex.check_task_values, ({"ha3c_lstm": {f: ... for f in ex.TASK_VALUE_FIELDS}, "td7": {f: ... for f in ex.TASK_VALUE_FIELDS}},)),
     (ex.check_running_hours, (placeholder,)),
+    (ex.check_stacked_linear, (placeholder,)),
 ]
 
 
@@ -243,6 +244,14 @@ WRONG = {
         (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 * tu + 1e6 * (tv + ta)
                                   + (1e6 // ef + 1) * ee * T * (tv + te)) / 3600,), "one per step after start_steps"),
         (ex.check_running_hours, (lambda *a: "soon",), "a number of hours"),
+    ],
+    "stacked_linear": [
+        (ex.check_stacked_linear, (lambda x, w, b: torch.bmm(x, w.transpose(1, 2)),), "add each seed's bias"),
+        (ex.check_stacked_linear, (lambda x, w, b: x @ w[0].T + b[0],), "its own weight[s]"),
+        (ex.check_stacked_linear, (lambda x, w, b: torch.einsum("sbi,soi->sbo", x, w.transpose(1, 2).transpose(1, 2))
+                                   .transpose(1, 2),), "shape (S, B, out)"),
+        (ex.check_stacked_linear, (lambda x, w, b: x @ w,), "x[s] @ weight[s].T"),
+        (ex.check_stacked_linear, (lambda x, w, b: torch.einsum("sbi,soi->sbo", x, w.flip(2)) + b[:, None],), "transpose"),
     ],
 }
 

@@ -21,9 +21,16 @@ def hours_per_million(t_update, t_act, t_eval, t_env, start_steps, eval_freq, ev
     return (updates * t_update + steps * (t_env + t_act) + eval_steps * (t_env + t_eval)) / 3600
 
 
+# Exercise 3.  One batched matmul for all seeds: bias (S, 1, out) + x (S, B, in) @ weight^T (S, in, out).
+def stacked_linear(x, weight, bias):
+    import torch
+    return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))         # (S, B, out)
+
+
 def check():
     return [exercises.check_task_values(answer_1, "dm_control/quadruped-run-v0"),
-            exercises.check_running_hours(hours_per_million)]
+            exercises.check_running_hours(hours_per_million),
+            exercises.check_stacked_linear(stacked_linear)]
 
 
 if __name__ == "__main__":
