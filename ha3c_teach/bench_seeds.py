@@ -23,17 +23,13 @@ import time
 
 import torch
 
-from .bench import DIMS, filled_replay
+from . import bench
 
 
 def _agents(preset: str, seeds: int, batch: int, device, amp: str):
-    from .agent import build_agent
-    from .config import make_config
-    d, A = DIMS["Hopper"]
-    cfg = make_config(preset, env_id="Hopper-v4", batch_size=batch, amp=amp)
-    agents = [build_agent(d, A, cfg, device=device, seed=s) for s in range(seeds)]
-    replays = [filled_replay(d, A, cfg.window, 5000, device, lap=cfg.lap) for _ in range(seeds)]
-    return agents, replays
+    """S agents with Hopper's sizes, each with its own filled replay (`bench._agent_and_replay`)."""
+    pkg = sys.modules[__package__]
+    return tuple(zip(*[bench._agent_and_replay(pkg, preset, batch, device, amp) for _ in range(seeds)]))
 
 
 def _rate(fn, updates_per_call: int, seconds: float) -> float:
@@ -75,8 +71,10 @@ def processes(preset: str, seeds: int, batch: int, threads: int, seconds: float,
 
 def run(presets=("ha3c",), seeds: int = 4, batches=(256,), seconds: float = 20.0, device="cpu", amp="off",
         progress=print) -> dict:
+    from .model_io import pick_device
     from .results import machine
     from .running_time import cpu_name
+    device = pick_device(device)
     if seeds < 2:
         raise ValueError(f"--seeds {seeds}: compare at least 2 seeds")
     threads = torch.get_num_threads()
@@ -84,7 +82,7 @@ def run(presets=("ha3c",), seeds: int = 4, batches=(256,), seconds: float = 20.0
     for preset in presets:
         for batch in batches:
             row = {"preset": preset, "batch": batch, "seeds": seeds}
-            row["processes"] = processes(preset, seeds, batch, threads, seconds, amp) if torch.device(device).type == "cpu" else None
+            row["processes"] = processes(preset, seeds, batch, threads, seconds, amp) if device.type == "cpu" else None
             row["stacked"] = one_process(preset, seeds, batch, True, seconds, device, amp)
             row["one_after_the_other"] = one_process(preset, seeds, batch, False, seconds, device, amp)
             rows.append(row)

@@ -122,7 +122,6 @@ def _set_threads(threads: int | None) -> None:
 
 
 def cmd_train(args) -> int:
-    from .envs import resolve_env_id
     from .loop import Trainer
     from .model_io import load_state, pick_device
     _set_threads(args.threads)
@@ -143,9 +142,7 @@ def cmd_train(args) -> int:
         return _train_seeds(args, overrides, command, common)
     if args.resume is not None:
         saved = load_state(args.resume / "state.pt")
-        given = {"env": (args.env and resolve_env_id(args.env), saved["env_id"]), "algo": (args.algo, saved["preset"]), "seed": (args.seed, saved["seed"])}
-        given.update({k: (v, saved["config"][k]) for k, v in overrides.items() if v is not None})
-        clash = [f"--{k.replace('_', '-')} {v} (saved: {w})" for k, (v, w) in given.items() if v is not None and v != w]
+        clash = _resume_clash(args, saved, overrides)
         if clash or args.small:
             raise ValueError(f"--resume {args.resume} was started with another configuration: {', '.join(clash) or '--small'}; "
                              "drop these options or start a new run")
@@ -179,6 +176,15 @@ def cmd_train(args) -> int:
     return 0
 
 
+def _resume_clash(args, saved: dict, overrides: dict) -> list[str]:
+    """The options of `train --resume` that contradict the saved run, as '--opt value (saved: ...)'."""
+    from .envs import resolve_env_id
+    given = {"env": (args.env and resolve_env_id(args.env), saved["env_id"]), "algo": (args.algo, saved["preset"]),
+             "seed": (args.seed, saved["seed"])}
+    given.update({k: (v, saved["config"][k]) for k, v in overrides.items() if v is not None})
+    return [f"--{k.replace('_', '-')} {v} (saved: {w})" for k, (v, w) in given.items() if v is not None and v != w]
+
+
 def _seed_folders(root: Path) -> list[Path]:
     """The seed<s> folders of a many-seeds run that hold a resumable state (none for a one-seed run)."""
     import re
@@ -197,7 +203,6 @@ def _per_seed(common: dict, name: str) -> dict:
 def _train_seeds(args, overrides, command, common) -> int:
     """`train --seeds LIST` (and `--resume ROOT` of such a run): one Trainer per seed, run by
     `multiseed.train_seeds`."""
-    from .envs import resolve_env_id
     from .loop import Trainer
     from .model_io import load_state
     from .multiseed import train_seeds
@@ -218,9 +223,10 @@ def _train_seeds(args, overrides, command, common) -> int:
         trainers = []
         for folder in folders:
             saved = load_state(folder / "state.pt")
-            if (args.env and resolve_env_id(args.env) != saved["env_id"]) or (args.algo and args.algo != saved["preset"]):
-                raise ValueError(f"--resume {args.resume} was started with --algo {saved['preset']} --env "
-                                 f"{saved['env_id']}: drop --algo and --env, or start a new run")
+            clash = _resume_clash(args, saved, overrides)
+            if clash:
+                raise ValueError(f"--resume {args.resume} was started with another configuration: {', '.join(clash)}; "
+                                 "drop these options or start a new run")
             t = Trainer.resume(folder, steps=args.steps, state=saved, **_per_seed(common, folder.name))
             t.command = (saved.get("command") or "") + f"  [resumed: {command}]"
             trainers.append(t)
@@ -275,7 +281,7 @@ def cmd_bench(args) -> int:
     if args.seeds is not None:
         from . import bench_seeds
         res = bench_seeds.run(tuple(args.presets.split(",")), seeds=args.seeds, batches=(256, 512),
-                              seconds=max(2.0, 2.0 * args.repeats), device=args.device if args.device != "auto" else "cpu",
+                              seconds=max(2.0, 2.0 * args.repeats), device=args.device,
                               amp=args.amp, progress=None if args.json else print)
         if args.out is not None:
             args.out.write_text(json.dumps(res, indent=1) + "\n")

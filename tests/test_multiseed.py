@@ -178,6 +178,7 @@ def test_a_stop_in_a_burst_resumes_in_lock_step(tmp_path):
     (["--seed", "3"], "not both"),
     (["--seeds", "5-3"], "no seeds"),
     (["--resume", "RUNS", "--k", "4"], "continues the seeds"),
+    (["--resume", "RUNS", "--env", "Hopper-v4"], "--env Hopper-v4 (saved: InvertedPendulum-v4)"),
 ])
 def test_cli_seeds_refusals(tmp_path, capsys, extra, message):
     root = tmp_path / "runs"
