@@ -14,6 +14,7 @@ import pytest
 
 from ha3c_teach.lab.cli import build_parser, main
 from ha3c_teach.lab.sweep import build_grid
+from ha3c_teach.lab.sweep_grid import SweepError
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = "InvertedPendulum-v4"
@@ -274,3 +275,26 @@ def test_the_section_5_3_specs():
     short = build_grid(parser.parse_args(["sweep", "--spec", str(ROOT / "sweeps" / "sensitivity_5_3.json"),
                                           "--steps", "300000", "--seeds", "0-2"]))
     assert short.steps == 300_000 and short.seeds == [0, 1, 2]
+
+
+def test_the_convergence_specs_leave_out_what_they_exclude(tmp_path):
+    """exclude takes runs out of the product: issue-sized grids that are not full products."""
+    parser = build_parser()
+
+    def labels(name):
+        grid = build_grid(parser.parse_args(["sweep", "--spec", str(ROOT / "sweeps" / f"{name}.json")]))
+        return {(r.env, r.label) for r in grid.runs()}, len(grid.runs())
+
+    pend, n = labels("pendulum_converge")
+    assert n == 25 and ("Pendulum-v1", "copy_aug") not in pend and ("Pendulum-v1-P", "copy_aug") in pend
+    window, n = labels("pendulum_window")
+    assert n == 12 and {lab for _, lab in window} == {"ha3c_k=4", "ha3c_k=12", "ha3c_k=24", "concat_aug_k=2"}
+    hop, n = labels("hopper_converge")
+    assert n == 9 and hop == {("Hopper-v4-P", "ha3c"), ("Hopper-v4-P", "no_aug"), ("Hopper-v4", "no_aug")}
+    # a pattern that leaves nothing, or one on an unknown key, is refused in one line
+    for bad in ([{"algo": "ha3c"}], [{"colour": "red"}], [{}], {"algo": "ha3c"}):
+        spec = tmp_path / "bad.json"
+        spec.write_text(json.dumps({"algos": ["ha3c"], "envs": [ENV], "seeds": [0], "steps": 10, "exclude": bad}))
+        with pytest.raises(SweepError) as e:
+            build_grid(parser.parse_args(["sweep", "--spec", str(spec)]))
+        assert "exclude" in str(e.value) and "\n" not in str(e.value)

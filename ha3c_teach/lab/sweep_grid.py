@@ -151,6 +151,14 @@ class Grid:
     options: dict = field(default_factory=dict)           # fixed config values for every run
     small: bool = False
     name: str | None = None
+    exclude: list = field(default_factory=list)         # patterns of runs left out (see `excluded`)
+
+    def excluded(self, spec: RunSpec) -> bool:
+        """True when every key of some exclude pattern matches the run: "algo", "env", "seed" or a
+        swept config key, each with one value or a list of values (e.g. {"algo": "ha3c", "k": 2})."""
+        have = {"algo": spec.algo, "env": spec.env, "seed": spec.seed, **dict(spec.swept)}
+        return any(all(k in have and have[k] in (v if isinstance(v, list) else [v]) for k, v in pat.items())
+                   for pat in self.exclude)
 
     def runs(self) -> list[RunSpec]:
         out: dict[str, RunSpec] = {}
@@ -160,14 +168,16 @@ class Grid:
             for seed, env, algo in itertools.product(self.seeds, self.envs, self.algos):
                 for values in itertools.product(*(sub[k] for k in keys)):
                     spec = RunSpec(algo, env, seed, self.steps, self.small, tuple(zip(keys, values)), opts)
-                    out.setdefault(spec.folder, spec)
+                    if not self.excluded(spec):
+                        out.setdefault(spec.folder, spec)
         return sorted(out.values(), key=lambda s: self.seeds.index(s.seed))      # all settings of a seed first
 
 
 def load_spec(path: Path) -> dict:
     """A sweep spec file: JSON with algos, envs, seeds, steps and optionally set (a dict of
-    key -> values, or a list of such dicts: their union), options (fixed config values),
-    small, out, name, description."""
+    key -> values, or a list of such dicts: their union), exclude (a list of patterns of runs
+    to leave out of the product, `Grid.excluded`), options (fixed config values), small, out,
+    name, description."""
     try:
         d = json.loads(Path(path).read_text())
     except FileNotFoundError:
@@ -177,7 +187,7 @@ def load_spec(path: Path) -> dict:
     if not isinstance(d, dict):
         raise SweepError(f"--spec {path} must hold a JSON object")
     known = {"name", "description", "source", "algos", "envs", "seeds", "steps", "set", "options", "small", "out",
-             "budget_note"}
+             "budget_note", "exclude"}
     unknown = sorted(set(d) - known)
     if unknown:
         raise SweepError(f"--spec {path}: unknown keys {unknown}; the keys are {sorted(known)}")
@@ -227,7 +237,17 @@ def build_grid(args) -> Grid:
         if dup:
             raise SweepError(f"--{name} lists {dup[0]} twice")
     small = bool(args.small or spec.get("small", False))
-    return Grid(algos, envs, seeds, steps, sets, options, small, spec.get("name"))
+    exclude = spec.get("exclude") or []
+    if not isinstance(exclude, list) or not all(isinstance(p, dict) and p for p in exclude):
+        raise SweepError("spec exclude: give a list of non-empty objects, e.g. [{\"env\": \"Pendulum-v1\", \"algo\": \"copy_aug\"}]")
+    for pat in exclude:
+        for k in pat:
+            if k not in ("algo", "env", "seed"):
+                check_key(k, "spec exclude")
+    grid = Grid(algos, envs, seeds, steps, sets, options, small, spec.get("name"), exclude)
+    if not grid.runs():
+        raise SweepError("spec exclude leaves no run of the grid; check its patterns")
+    return grid
 
 
 # ------------------------------------------------------------- validation
