@@ -68,6 +68,7 @@ class Trainer:
     tensorboard: str | Path | None = None       # a folder: TensorBoard scalars per training step (tblog.py)
     layout: str = "one seed in this process"    # or how `multiseed.train_seeds` ran it beside other seeds
     threads: int | None = None                   # torch threads; None: share the cores with other runs (threads.py)
+    threads_resumed: bool = False                # threads is the count the run started with (Trainer.resume)
 
     def __post_init__(self):
         if self.steps <= 0:
@@ -186,14 +187,23 @@ class Trainer:
         import signal
         from tqdm.auto import tqdm
         self._t0 = time.perf_counter()
-        self._threads = ThreadPolicy(self.threads).__enter__()      # left in `end`
+        self._threads = ThreadPolicy(self.threads, resumed=self.threads_resumed).__enter__()   # left in `end`
+        self._old_handlers = {}
+        try:
+            self._begin_rest(signal, tqdm)
+        except BaseException:                    # a failed start holds nothing: the run is not counted
+            for sig, h in self._old_handlers.items():
+                signal.signal(sig, h)
+            self._threads.__exit__(None, None, None)
+            raise
+
+    def _begin_rest(self, signal, tqdm) -> None:
         if self.out is not None:
             self.out = Path(self.out)
             self.out.mkdir(parents=True, exist_ok=True)
         if self.obs is None:
             self.env.action_space.seed(self.seed)
             self._start_episode()
-        self._old_handlers = {}
         if self.handle_signals:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old_handlers[sig] = signal.signal(sig, self.request_stop)
@@ -252,7 +262,6 @@ class Trainer:
     def safe_point(self) -> None:
         """Everything before is complete: save a resumable state when one is due or a stop was
         asked for (and then stop)."""
-        self._threads.tick()                     # re-reads the runs sharing the cores every few seconds
         if self._stop_requested or (self.out is not None and self.save_every and
                                     self.t - self._last_save >= self.save_every and self.pending_updates == 0):
             if self.out is not None:
@@ -291,6 +300,7 @@ class Trainer:
                 "loop": loop, "evaluations": self.evaluations, "obs": torch.as_tensor(np.asarray(self.obs)),
                 "window": self.window.state_dict(),
                 "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "threads": self._threads.threads if self._threads else None,      # kept on resume (D37)
                 "env": get_env_state(self.env), "eval_env": get_env_state(self.eval_env)}
 
     def save_state(self) -> None:
@@ -327,6 +337,8 @@ class Trainer:
             ran = json.loads(run_json.read_text()).get("precision")
             if ran:
                 cfg = dataclasses.replace(cfg, amp="bf16" if ran == "bf16 autocast" else "off")
+        if kwargs.get("threads") is None and d.get("threads"):       # the count it started with (D37)
+            kwargs.update(threads=d["threads"], threads_resumed=True)
         trainer = cls(d["env_id"], cfg, steps=steps or d["steps"], seed=d["seed"], out=out,
                       preset=d["preset"], budget=d["budget"], **kwargs)
         if trainer.steps < d["loop"]["t"]:

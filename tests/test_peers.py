@@ -111,10 +111,10 @@ def test_bipedal_walker_gets_its_own_entry():
 
 @pytest.mark.parametrize("algo,env", [("sb3:td3", "InvertedPendulum-v4"), ("sb3:sac", "dmc:walker-run"),
                                       ("sb3:crossq", "BipedalWalkerHardcore-v3")])
-def test_an_env_without_a_zoo_entry_gets_the_mujoco_defaults(algo, env):
+def test_an_env_without_a_zoo_entry_gets_the_fallback_entry_named_as_such(algo, env):
     assert peers.hyperparameters(algo, env_id=env) == peers.hyperparameters(algo, env_id="HalfCheetah-v4")
     values, source = peers.zoo_entry(algo, env)
-    assert source.startswith(f"zoo has no {env} entry: MuJoCo defaults") and "HalfCheetah-v4" in source
+    assert source.startswith(f"zoo has no {env} entry: this package's fallback, the HalfCheetah-v4 entry")
 
 
 def test_the_carried_table_is_the_installed_zoos(monkeypatch):
@@ -159,3 +159,12 @@ def test_a_peers_first_evaluation_episode_is_the_seeded_one():
         total, done = total + float(r), term or trunc
     assert first == total
     assert run.evaluate()["return_mean"] != total                      # later episodes go on from that reset
+
+
+def test_a_peer_stores_the_env_id_as_a_preset_does():
+    """`report` groups by env id: a peer's dmc:walker-run must be the preset's dm_control/walker-run-v0."""
+    pytest.importorskip("dm_control")
+    from ha3c_teach.envs import resolve_env_id
+    run = peers.PeerRun("sb3:td3", "dmc:walker-run", steps=10, small=True, progress=False)
+    assert run.env_id == resolve_env_id("dmc:walker-run") == "dm_control/walker-run-v0"
+    assert run.info()["env_id"] == "dm_control/walker-run-v0"

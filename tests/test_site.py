@@ -171,9 +171,12 @@ def test_every_page_loads_clean(site, visit):
 
 def _search(visit, site, term):
     visit.page.goto(f"{site}search.html?q={term}")
+    # The summary line is made empty when the search starts and filled once the last result is listed
+    # ("Search finished, ..." or "did not match"): wait for its text, not for the first hit.
     visit.page.wait_for_function(
-        "document.querySelector('#search-results p.search-summary, #search-results .search-summary') !== null",
-        timeout=30000)
+        "(() => { const s = document.querySelector('#search-results .search-summary');"
+        " return s !== null && s.innerText.trim() !== ''; })()",
+        timeout=60000)
     return visit.page.eval_on_selector_all("#search-results ul.search li a", "els => els.map(e => e.href)")
 
 

@@ -27,11 +27,9 @@ def worker(preset: str, batch: int, seconds: float, how: str) -> dict:
         agent.train_step(rb)                                           # the first update's allocations
         print("ready", flush=True)
         sys.stdin.readline()
-        policy.tick(force=True)
         n, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds:
             agent.train_step(rb)
-            policy.tick()
             n += 1
         rate = n / (time.perf_counter() - t0)
         return {"updates_per_s": round(rate, 2), "threads": policy.describe()}

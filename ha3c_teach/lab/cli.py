@@ -54,10 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--small", action="store_true",
                    help="small budget for notebooks and tests (start steps 1000, batch 64, eval every 1000 "
                         "steps over 3 episodes); labelled 'small' in run.json, not the paper's budget")
-    t.add_argument("--threads", type=int, default=None, help="torch CPU threads.  By default a run shares the cores with the "
-                   "other runs of this package training on the machine: torch's default (one per core) divided by their "
-                   "number, re-read every few seconds, so a run alone uses every core and two side by side do not "
-                   "slow each other tenfold; run.json records the threads used and why (docs/decisions.md D37)")
+    t.add_argument("--threads", type=int, default=None, help="torch CPU threads.  By default a run takes the cores that the "
+                   "other runs of this package on the machine do not hold (at least 1), decided when it starts and "
+                   "kept to its end and on resume, so a run alone uses every core and a second one beside it does not "
+                   "slow both tenfold; run.json records the threads and why (docs/decisions.md D37)")
     t.add_argument("--save-states", type=int, default=5000,
                    help="visited states to subsample into visited_states.npz (default 5000; 0: none)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -128,10 +128,15 @@ def budget_label(args, cfg: Config) -> str:
 
 
 def _set_threads(threads: int | None) -> None:
+    import os
     import torch
     if threads is not None:
         if threads < 1:
             raise ValueError(f"--threads {threads} must be >= 1 (or leave it out to share the cores with other runs)")
+        cores = os.cpu_count() or 1
+        if threads > cores:
+            print(f"warning: --threads {threads} is more than this machine's {cores} cores; the extra threads wait "
+                  "for cores and slow the run", file=sys.stderr)
         torch.set_num_threads(threads)
 
 

@@ -8,9 +8,10 @@ training env, the library's RNGs), an evaluation at step 0 and every `eval_freq`
 over `eval_episodes` deterministic episodes on a second env (played here, the first one
 reset with the loop's seed), and the same `evaluations.csv` and `run.json` as `train`
 writes for a preset (docs/decisions.md D29).  The hyper-parameters are rl-baselines3-zoo's
-entry for the env's task (`zoo.ZOO_TABLE`, or an installed rl_zoo3's hyperparams/ files),
-its MuJoCo defaults where it has none, else the library's defaults; `run.json` states
-every one of them and the file and env key they come from.
+entry for the env's task (`zoo.ZOO_TABLE`, or an installed rl_zoo3's hyperparams/ files);
+where the zoo has no entry for the task, this package's fallback, the zoo's HalfCheetah-v4
+entry (its MuJoCo values; D38); the library's defaults for what an entry leaves out.
+`run.json` states every value and the file and env key it comes from.
 
 Optional extra: ``pip install 'ha3c_teach[sb3]'``.
 """
@@ -71,7 +72,8 @@ def _jsonable(v):
 
 def zoo_entry(algo: str, env_id: str | None) -> tuple[dict, str]:
     """(the zoo's values for env_id, their source: file and env key): the entry of env_id's task
-    (`Hopper-v5-P` reads `Hopper-v4`), else the MuJoCo defaults, said so."""
+    (`Hopper-v5-P` reads `Hopper-v4`), else this package's fallback, the zoo's HalfCheetah-v4
+    entry, said so (D38)."""
     name = PEERS[algo]["zoo"]
     entries, where = zoo_entries(name)
     by_task = {task_name(k): k for k in entries}
@@ -81,7 +83,7 @@ def zoo_entry(algo: str, env_id: str | None) -> tuple[dict, str]:
         return entries[key], f"{src}, {key}" + ("" if key == env_id else f" (the entry of {env_id}'s task)")
     anchor = by_task.get(task_name(MUJOCO_DEFAULTS), MUJOCO_DEFAULTS)
     return entries.get(anchor, ZOO_TABLE[name][MUJOCO_DEFAULTS]), \
-        f"zoo has no {env_id or 'env'} entry: MuJoCo defaults ({src}, {anchor})"
+        f"zoo has no {env_id or 'env'} entry: this package's fallback, the {anchor} entry ({src}, {anchor})"
 
 
 def _constructor_values(zoo: dict) -> dict:
@@ -94,7 +96,7 @@ def _constructor_values(zoo: dict) -> dict:
 
 def hyperparameters(algo: str, small: bool = False, overrides: dict | None = None, env_id: str | None = None) -> dict:
     """Every constructor argument of the peer's class as it will run on env_id: the library's
-    default, then rl-baselines3-zoo's value for the env's task (or its MuJoCo defaults), then
+    default, then rl-baselines3-zoo's value for the env's task (or the fallback entry, D38), then
     --small's budget, then overrides.  `lin_x`: a learning rate falling linearly from x to 0."""
     cls = require(algo)
     hp = {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()
@@ -179,12 +181,13 @@ class PeerRun:
                  small: bool = False, overrides: dict | None = None, device=None, progress: bool = True,
                  tensorboard: str | Path | None = None, command: str | None = None):
         from .. import model_io
-        from ..envs import make_env
+        from ..envs import make_env, resolve_env_id
         cls = require(algo)
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
         check_overrides(algo, self.overrides)
         if steps <= 0:
             raise ValueError(f"steps={steps} must be a positive number of environment steps")
+        env_id = resolve_env_id(env_id)      # stored as a preset stores it (dmc:walker-run -> dm_control/walker-run-v0)
         self.algo, self.env_id, self.steps, self.seed, self.small = algo, env_id, steps, seed, small
         self.out = Path(out) if out is not None else None
         self.progress, self.command = progress, command
