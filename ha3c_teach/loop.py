@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from . import model_io, results
-from .agent import resolve_amp
+from .agent import native_bf16, resolve_amp
 from .families import build_agent
 from .config import PRESETS, Config, env_overrides
 from .envs import (ActionScaler, env_version, get_env_state, make_env, max_episode_steps, resolve_env_id, set_env_state,
@@ -355,6 +355,7 @@ class Trainer:
             "stopped": self.stopped, "budget": self.budget, "config": self.cfg.to_dict(),
             "env_overrides": env_overrides(self.preset, self.env_id) if self.preset in PRESETS else None,
             "device": str(self.device), "precision": "bf16 autocast" if self.agent.bf16 else "fp32",
+            "bf16_hardware": (("native" if native_bf16(self.device) else "emulated") if self.agent.bf16 else None),
             "torch_threads": torch.get_num_threads(), "threads": self._threads.describe() if self._threads else None,
             "layout": self.layout,
             "packages": results.package_versions(), "git_commit": self.commit,

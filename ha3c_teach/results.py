@@ -14,6 +14,7 @@ import json
 import os
 import platform
 import subprocess
+import sys
 import tempfile
 from importlib import metadata
 from pathlib import Path
@@ -98,10 +99,20 @@ def read_run(run_dir: str | Path) -> dict:
     return {"info": info, "evaluations": cols, "dir": str(run_dir)}
 
 
-def find_runs(root: str | Path) -> list[dict]:
-    """Every run folder (one holding run.json and evaluations.csv) under root, sorted."""
-    root = Path(root)
-    return [read_run(p.parent) for p in sorted(root.rglob("run.json")) if (p.parent / "evaluations.csv").exists()]
+def find_runs(root: str | Path, warn=None) -> list[dict]:
+    """Every run folder (one holding run.json and evaluations.csv) under root, sorted.  A folder
+    whose files cannot be read (a run cut off while writing, a hand edit) is left out with one
+    line through `warn` (default: a warning on stderr) naming the file, so the others still count."""
+    runs = []
+    for p in sorted(Path(root).rglob("run.json")):
+        if not (p.parent / "evaluations.csv").exists():
+            continue
+        try:
+            runs.append(read_run(p.parent))
+        except (OSError, ValueError, KeyError, UnicodeDecodeError) as e:    # JSONDecodeError is a ValueError
+            msg = f"skipped {p.parent}: {type(e).__name__}: {e} (the other runs are read)"
+            (warn or (lambda m: print(f"warning: {m}", file=sys.stderr)))(msg)
+    return runs
 
 
 def load_runs(paths) -> list[dict]:

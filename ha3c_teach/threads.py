@@ -88,8 +88,12 @@ def own_folder(path: Path) -> Path:
         raise RegistryUnusable(f"the run registry {path} is not a folder (a symlink or a file)")
     if st.st_uid != os.getuid():
         raise RegistryUnusable(f"the run registry {path} belongs to another user (uid {st.st_uid})")
-    if st.st_mode & 0o077:
-        raise RegistryUnusable(f"the run registry {path} is open to other users (mode {stat.S_IMODE(st.st_mode):o})")
+    if st.st_mode & 0o077:                                # ours, but open to others (made by an older version)
+        try:
+            os.chmod(path, 0o700, follow_symlinks=False)
+        except (OSError, NotImplementedError):
+            raise RegistryUnusable(f"the run registry {path} is open to other users "
+                                   f"(mode {stat.S_IMODE(st.st_mode):o})") from None
     return path
 
 

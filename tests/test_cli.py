@@ -141,3 +141,32 @@ def test_info_counts_parameters_of_each_network():
     assert "f (state encoder)" not in json.loads(run_cli("info", "--algo", "td3", "--json").stdout)["parameters"]
     p = run_cli("info", "--algo", "ha3c_lstm", "--k", "1", check=False)
     assert p.returncode == 2 and "k >= 2" in p.stderr
+
+
+def test_inputs_that_used_to_hang_or_pass_silently(tmp_path, capsys, monkeypatch):
+    """Each gives one clear line: too many side-by-side processes, more seeds than memory holds,
+    more threads than cores, emulated bf16, a corrupt run.json among good runs."""
+    from ha3c_teach.lab.cli import main
+    from ha3c_teach.lab import bench_threads
+    assert main(["bench", "--side-by-side", str(bench_threads.max_side_by_side() + 1)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "at most" in err[0] and "cores" in err[0]
+    assert main(["train", "--seeds", "0-100000", "--env", "Pendulum-v1", "--steps", "100"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "GiB" in err[0] and "100001 seeds" in err[0]
+    small = ["--env", "Pendulum-v1", "--algo", "td3", "--steps", "30", "--small", "--start-steps", "10",
+             "--hidden-dim", "8", "--no-progress", "--save-states", "0"]
+    assert main(["train", *small, "--threads", "999", "--out", str(tmp_path / "t")]) == 0
+    assert any("--threads 999 is more than" in ln for ln in capsys.readouterr().err.splitlines())
+    import ha3c_teach.agent as agent_mod
+    monkeypatch.setattr(agent_mod, "native_bf16", lambda device: False)
+    monkeypatch.setattr("ha3c_teach.loop.native_bf16", lambda device: False)
+    assert main(["train", *small, "--amp", "bf16", "--threads", "1", "--out", str(tmp_path / "b")]) == 0
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "bf16" in ln]
+    assert len(err) == 1 and "emulates" in err[0]
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["bf16_hardware"] == "emulated"
+    # report over a sweep where one run's run.json was cut off: the file named, the others reported
+    (tmp_path / "t" / "run.json").write_text("{'cut")
+    assert main(["report", str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert "Pendulum-v1" in out and str(tmp_path / "t") in err and "JSONDecodeError" in err

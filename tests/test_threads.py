@@ -153,11 +153,10 @@ def test_another_users_folder_is_not_used(registry, monkeypatch, capsys):
     assert len(err) == 1 and "another user" in err[0] and "torch's default" in err[0]
 
 
-def test_a_folder_open_to_others_or_a_symlinked_folder_is_not_used(registry, tmp_path):
+def test_our_open_folder_is_closed_and_a_symlinked_folder_is_not_used(registry, tmp_path):
     registry.mkdir(mode=0o700, parents=True)
-    os.chmod(registry, 0o777)
-    with pytest.raises(threads.RegistryUnusable, match="open to other users"):
-        threads.own_folder(registry)
+    os.chmod(registry, 0o777)                             # our own, left open by an older version: closed
+    assert threads.own_folder(registry) == registry and (registry.stat().st_mode & 0o777) == 0o700
     target = tmp_path / "elsewhere"
     target.mkdir(mode=0o700)
     link = tmp_path / "link"

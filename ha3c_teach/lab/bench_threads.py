@@ -8,6 +8,7 @@ with Hopper's sizes.  The table gives updates per second per process.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -65,6 +66,10 @@ def run(presets=("ha3c",), n: int = 2, batches=None, seconds: float = 10.0, prog
     from .running_time import cpu_name
     if n < 2:
         raise ValueError(f"--side-by-side {n} must be >= 2 (processes at once)")
+    if n > max_side_by_side():
+        raise ValueError(f"--side-by-side {n}: at most {max_side_by_side()} processes at once on this machine's "
+                         f"{os.cpu_count() or 1} cores (twice its cores, at least 4); more would only time the wait "
+                         "for a core")
     rows = []
     for preset in presets:
         for batch in batches or sorted({SMALL_BUDGET["batch_size"], make_config(preset).batch_size}):
@@ -79,6 +84,11 @@ def run(presets=("ha3c",), n: int = 2, batches=None, seconds: float = 10.0, prog
                     progress(format_row(rows[-1]))
     return {"what": f"updates per second per process: one alone, then {n} at once", "n": n, "seconds": seconds,
             "torch_default_threads": threads.DEFAULT, "machine": dict(machine(), cpu=cpu_name()), "rows": rows}
+
+
+def max_side_by_side() -> int:
+    """The most processes `bench --side-by-side` starts at once: twice the cores, at least 4."""
+    return max(4, 2 * (os.cpu_count() or 1))
 
 
 def format_row(r: dict) -> str:

@@ -104,6 +104,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", type=Path, default=Path("learning_curves.png"))
     pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
 
+    nb = sub.add_parser("notebooks", help="write the course's notebooks, their solutions and a README into a folder "
+                        "(what an instructor hands out; then: jupyter lab DIR)")
+    nb.add_argument("dir", type=Path, help="the folder to write into (made if missing)")
+    nb.add_argument("--force", action="store_true", help="overwrite notebooks there that differ from the shipped ones "
+                    "(a student's edits); without it such a folder is refused and nothing is written")
+    nb.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
+
     from . import report
 
     from . import sweep
@@ -138,6 +145,14 @@ def _set_threads(threads: int | None) -> None:
             print(f"warning: --threads {threads} is more than this machine's {cores} cores; the extra threads wait "
                   "for cores and slow the run", file=sys.stderr)
         torch.set_num_threads(threads)
+
+
+def _say_if_bf16_is_emulated(cfg, device) -> None:
+    """One line when bf16 autocast was asked for on hardware without native bf16 (run.json records it too)."""
+    from ..agent import native_bf16
+    if cfg.amp == "bf16" and not native_bf16(device):
+        print(f"warning: --amp bf16 on {device}, which has no native bf16 (no AVX512-BF16 or AMX here): torch emulates "
+              "it, slower than fp32; run.json records bf16_hardware: emulated", file=sys.stderr)
 
 
 def cmd_train(args) -> int:
@@ -177,6 +192,7 @@ def cmd_train(args) -> int:
         steps = 300_000 if args.steps is None else args.steps
         args.steps = steps
         cfg = resolve_amp(make_config(algo, env_id=env, small=args.small, **overrides), pick_device(args.device))
+        _say_if_bf16_is_emulated(cfg, pick_device(args.device))
         out = args.out
         if out is not None and out.exists() and not out.is_dir():
             raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the run")
@@ -228,7 +244,7 @@ def _train_seeds(args, overrides, command, common) -> int:
     from ..loop import Trainer
     from ..agent import resolve_amp
     from ..model_io import load_state, pick_device
-    from .multiseed import train_seeds
+    from .multiseed import check_seeds_fit, train_seeds
     from .sweep_grid import parse_seeds
     common = dict(common, progress=False, handle_signals=False)
     if args.resume is not None:
@@ -261,6 +277,8 @@ def _train_seeds(args, overrides, command, common) -> int:
         args.algo, args.env = args.algo or "ha3c", args.env or "Hopper-v4"
         args.steps = 300_000 if args.steps is None else args.steps
         cfg = resolve_amp(make_config(args.algo, env_id=args.env, small=args.small, **overrides), pick_device(args.device))
+        _say_if_bf16_is_emulated(cfg, pick_device(args.device))
+        check_seeds_fit(args.env, cfg, len(seeds))
         root = args.out
         if root is not None and root.exists() and not root.is_dir():
             raise FileExistsError(f"--out {root} is a file, not a folder; choose a folder for the runs")
@@ -368,6 +386,14 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_notebooks(args) -> int:
+    from ..shipped import write_course
+    done = write_course(args.dir, force=args.force)
+    print(f"wrote {len(done['written'])} file(s) into {args.dir} ({len(done['unchanged'])} already up to date) and "
+          f"README.md; open them with: jupyter lab {args.dir}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from .sweep import cmd_sweep
     return cmd_sweep(args)
@@ -383,11 +409,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info,
-                "sweep": cmd_sweep, "report": cmd_report}[args.command](args)
+                "sweep": cmd_sweep, "report": cmd_report, "notebooks": cmd_notebooks}[args.command](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, FileExistsError, FileNotFoundError, RuntimeError) as e:
+    except (ValueError, FileExistsError, FileNotFoundError, NotADirectoryError, RuntimeError) as e:
         if args.debug:
             raise
         print(f"error: {e}", file=sys.stderr)

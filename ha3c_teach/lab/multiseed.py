@@ -235,3 +235,34 @@ def train_seeds(trainers, progress: bool = True, stack: bool = True) -> dict:
         rate = counts["updates"] / max(time.perf_counter() - t0, 1e-9)
         print(f"{len(trainers)} seeds: {rate:.1f} updates/s in all, {counts['stacked']} of {counts['updates']} stacked")
     return counts
+
+
+def seed_bytes(env_id: str, cfg) -> int:
+    """About how many bytes one seed of a many-seeds run holds: its networks with their gradients
+    and Adam states (four copies of each trainable weight) and its replay buffer, full."""
+    from ..envs import make_env
+    from ..families import build_agent
+    env = make_env(env_id)
+    d, A = env.observation_space.shape[0], env.action_space.shape[0]
+    env.close()
+    agent = build_agent(d, A, cfg, device="cpu", seed=0)
+    nets = sum(t.numel() * t.element_size() for name in agent._NETS if getattr(agent, name, None) is not None
+               for t in getattr(agent, name).state_dict().values())
+    replay = cfg.buffer_size * ((d + A + 2 + (1 if cfg.lap else 0)) * 4 + 8)       # rows of floats, and ep_pos
+    return 4 * nets + replay
+
+
+def check_seeds_fit(env_id: str, cfg, n: int, memory: int | None = None) -> int:
+    """Refuse, in one line, `n` seeds that would not fit in this machine's memory; returns the estimate."""
+    import os
+    need = n * seed_bytes(env_id, cfg)
+    if memory is None:
+        try:
+            memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        except (AttributeError, ValueError, OSError):
+            return need                                   # unknown memory: no bound
+    if need > 0.8 * memory:
+        raise ValueError(f"--seeds: {n} seeds need about {need / 2**30:.1f} GiB ({need / n / 2**20:.0f} MiB each: "
+                         f"networks, optimiser states, a replay of {cfg.buffer_size:,d} rows) and this machine has "
+                         f"{memory / 2**30:.1f} GiB; give fewer seeds, or a smaller --buffer-size")
+    return need

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from ..results import load_runs
+from ..shipped import data_dir
 
-# The shipped run folders live in a checkout's data/ (not installed with the package);
-# the paper's tables are package data, so they are there in any install.
-DATA_DIR = Path(__file__).resolve().parents[2] / "data"         # ha3c_teach/lab/plots.py -> the checkout's data/
+# The shipped run folders: the clone's data/, or the copy inside an installed wheel (shipped.py);
+# the paper's tables are package data too, so they are there in any install.
+DATA_DIR = data_dir()
 COLORS = {"ha3c": "tab:red", "no_aug": "tab:blue", "copy_aug": "tab:purple", "concat_aug": "tab:brown",
           "td7": "tab:green", "td3": "tab:gray"}
 PAPER_NAMES = {"ha3c": "HA3C", "td7": "TD7", "td3": "TD3", "no_aug": "No Aug."}
