@@ -142,13 +142,15 @@ def td_batch():
 
 
 def student_target(agent, reward, next_window, not_done, noise, enc="fixed_encoder_target", clip=True,
-                   reduce="min", done=True, clamp=True, online=False):
+                   reduce="min", done=True, clamp=True, online=False, checkpoint_actor=False, reclip=False):
     """A student's eq. 3 target, right by default, with one of the usual mistakes when asked."""
     with torch.no_grad():
         s_next, e = next_window[:, -1], getattr(agent, enc)
         actor, critic = (agent.actor, agent.critic) if online else (agent.actor_target, agent.critic_target)
+        actor = agent.checkpoint_actor if checkpoint_actor else actor
         zs = e.zs(next_window)
-        a = actor(s_next, zs) + noise
+        c = agent.cfg.noise_clip
+        a = actor(s_next, zs) + (noise.clamp(-c, c) if reclip else noise)
         a = a.clamp(-1, 1) if clamp else a
         q = critic(s_next, a, e.zsa(zs, a), zs)
         q = q.min(1, keepdim=True)[0] if reduce == "min" else q.mean(1, keepdim=True)
@@ -264,6 +266,10 @@ WRONG = {
         (ex.check_td_target, (lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n, online=True),),
          "other networks"),
         (ex.check_td_target, (lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n)[:, 0],), "shape"),
+        (ex.check_td_target, (lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n, enc="checkpoint_encoder"),),
+         "different copy of the encoder"),
+        (ex.check_td_target, (lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n, checkpoint_actor=True),),
+         "other networks than the ones you used"),
     ],
     "huber_gradient": [
         (ex.check_huber_gradient, (lambda td, k: td, None), "squared loss"),
@@ -286,6 +292,9 @@ WRONG = {
             (r > t)[np.random.default_rng(seed).integers(0, len(r), (n_boot, len(r) // 3))].mean(1), [2.5, 97.5])),),
          "too wide"),
         (ex.check_bootstrap_ci, (lambda r, t, n_boot=2000, seed=0: 0.5,), "two numbers"),
+        # the normal approximation (Wald), share +- 1.96 se: not a bootstrap
+        (ex.check_bootstrap_ci, (lambda r, t, n_boot=2000, seed=0: tuple((r > t).mean() + np.array([-1, 1]) * 1.96 *
+                                 (r > t).std(ddof=1) / np.sqrt(len(r))),), "normal approximation"),
     ],
     "welch": [
         (ex.check_welch_ci, (lambda a, b: (a.mean() - b.mean(), *(a.mean() - b.mean() + np.array([-1, 1]) * 1.959964 *
@@ -336,6 +345,9 @@ WRONG = {
         # an update at every step, the warm-up included
         (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 * tu + 1e6 * (tv + ta)
                                   + (1e6 // ef + 1) * ee * T * (tv + te)) / 3600,), "updates are not counted right"),
+        # the evaluations' acting counted, their env steps forgotten
+        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: ((1e6 - s0) * tu + 1e6 * (tv + ta)
+                                  + (1e6 // ef + 1) * ee * T * te) / 3600,), "only the environment costs time"),
         (ex.check_running_hours, (lambda *a: "soon",), "a number of hours"),
         (ex.check_running_hours, (lambda *a: ex_hours(*a),), "without calling"),
     ],
@@ -522,3 +534,10 @@ def test_a_function_that_calls_the_package_answer_is_refused(capsys):
                         (ex.check_running_hours, ex_hours), (ex.check_welch_ci, ex_difference_ci)):
         ok, out = verdict(capsys, checker, fn)
         assert ok is False and "without" in out, out
+
+
+def test_eq3_target_that_clips_the_given_noise_again_is_accepted(capsys):
+    """The noise handed to exercise 04 A is already clip(N(0, sigma), -c, c); clipping it again, as eq. 3
+    is written, is right."""
+    ok, out = verdict(capsys, ex.check_td_target, lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n, reclip=True))
+    assert ok is True and out.startswith("Correct"), out

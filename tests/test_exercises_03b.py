@@ -71,9 +71,10 @@ def test_skeleton_is_not_yet_and_does_not_raise(checker, args, capsys):
 
 
 # ------------------------------------------------------------------ exercise A: wrong targets
-def _parts(agent, next_window, noise, clamp=True, smooth=True, online=False):
+def _parts(agent, next_window, noise, clamp=True, smooth=True, online=False, actor=None, critic=None):
     s = next_window[:, -1]
-    actor, critic = (agent.actor, agent.critic) if online else (agent.actor_target, agent.critic_target)
+    actor, critic = ((agent.actor, agent.critic) if online else
+                     (actor or agent.actor_target, critic or agent.critic_target))
     a = actor(s, None) + (noise if smooth else 0)
     return critic(s, a.clamp(-1, 1) if clamp else a, None, None)                 # (B, 2)
 
@@ -84,6 +85,9 @@ def right(agent, r, nw, nd, noise):
 
 WRONG_TARGETS = {
     "online": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, online=True).min(-1, keepdim=True)[0],
+    "online_actor": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, actor=ag.actor).min(-1, keepdim=True)[0],
+    "online_critic": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, critic=ag.critic).min(-1, keepdim=True)[0],
+    "done_flipped": lambda ag, r, nw, nd, n: r + (1 - nd) * ag.cfg.gamma * _parts(ag, nw, n).min(-1, keepdim=True)[0],
     "q1": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n)[:, :1],
     "mean": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n).mean(-1, keepdim=True),
     "max": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n).max(-1, keepdim=True)[0],
@@ -235,3 +239,11 @@ def test_notebook_has_three_exercise_cells_each_followed_by_its_checker():
         assert "Not yet" in out and "Correct" not in out, (i, out)
     assert not [i for i, c in enumerate(cells) if re.search(r"^def check_", "".join(c["source"]), re.M)]
     assert "took" in "".join(cells[-1]["source"])
+
+
+def test_clipping_the_given_noise_again_is_accepted(capsys):
+    """eq. 3 and TD3 write clip(noise, -c, c); the noise handed in is already clipped, so a student who
+    clips it again, as the formula reads, is right."""
+    reclip = lambda ag, r, nw, nd, n: right(ag, r, nw, nd, n.clamp(-ag.cfg.noise_clip, ag.cfg.noise_clip))  # noqa: E731
+    ok, out = verdict(capsys, ex.check_td3_target, reclip)
+    assert ok is True and out.startswith("Correct"), out

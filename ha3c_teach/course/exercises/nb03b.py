@@ -27,6 +27,8 @@ def _td3_agent(agent=None):
         for net in (agent.actor, agent.critic):
             for p in net.parameters():
                 p.add_(0.3 * torch.randn(p.shape, generator=g))
+        for p in agent.actor_target.parameters():  # and the target actor near its bounds, so that mu'(s') plus
+            p.add_(0.5 * torch.randn(p.shape, generator=g))    # the clipped noise leaves [-1, 1] and clamping matters
     return agent
 
 
@@ -49,7 +51,8 @@ def _target_batches(agent, batch=None):
     out = []
     for reward, next_window, not_done in cases:
         out.append((reward, next_window, not_done, None))                         # the agent's own noise
-        big = (torch.randn(reward.shape[0], A, generator=g) * 1.5)              # pushes actions past the bounds
+        c = agent.cfg.noise_clip                                                  # clipped, as the exercise promises
+        big = (torch.randn(reward.shape[0], A, generator=g) * 3 * c).clamp(-c, c)  # still pushes a' past the bounds
         out.append((reward, next_window, not_done, big))
     return out
 
@@ -66,6 +69,9 @@ def _variants(agent, reward, next_window, not_done, noise) -> dict:
         qt = q(agent.actor_target, agent.critic_target)
         return {
             "online": reward + not_done * gamma * q(agent.actor, agent.critic).min(-1, keepdim=True)[0],
+            "online_actor": reward + not_done * gamma * q(agent.actor, agent.critic_target).min(-1, keepdim=True)[0],
+            "online_critic": reward + not_done * gamma * q(agent.actor_target, agent.critic).min(-1, keepdim=True)[0],
+            "done_flipped": reward + (1 - not_done) * gamma * qt.min(-1, keepdim=True)[0],
             "q1": reward + not_done * gamma * qt[:, :1],
             "mean": reward + not_done * gamma * qt.mean(-1, keepdim=True),
             "max": reward + not_done * gamma * qt.max(-1, keepdim=True)[0],
@@ -78,6 +84,9 @@ def _variants(agent, reward, next_window, not_done, noise) -> dict:
 
 TARGET_HINTS = {
     "online": "the target reads the target networks (agent.actor_target, agent.critic_target), not the ones being trained",
+    "online_actor": "the next action comes from the target actor (agent.actor_target), not the actor being trained",
+    "online_critic": "the next value comes from the target critic (agent.critic_target), not the critic being trained",
+    "done_flipped": "not_done is 1 while the episode goes on and 0 where it ended: it multiplies the next value as it is",
     "q1": "TD3 has two critic heads (critic_target returns (B, 2)); the target takes the smaller of the two",
     "mean": "the twin critics are combined by their minimum, not their mean: that is what curbs overestimation",
     "max": "the twin critics are combined by their minimum: the larger one is the overestimating one",

@@ -8,17 +8,22 @@ from .common import _call, _names, _Raised, correct, graded, not_yet, unanswered
 
 # ------------------------------------------------------------------ exercise A: eq. 3's target
 def _agents(agent=None):
-    """The notebook's trained agent (when given) and a small fresh one whose three encoder copies, actors
-    and critics all differ, with value-clipping bounds narrow enough that clipping matters."""
+    """The notebook's trained agent (when given) and a small fresh one whose every copy differs from
+    every other (the three encoder copies and the checkpoint encoder; the actor, its target and its
+    checkpoint; the critic and its target), with value-clipping bounds narrow enough that clipping
+    matters.  A fresh agent's checkpoint copies equal its target copies, which would let a target read
+    the checkpoint copy by mistake and still match."""
     import torch
     from ...config import make_config
     from ...families import build_agent
     fresh = build_agent(11, 3, make_config("ha3c", small=True, hidden_dim=32, zs_dim=16), seed=3)
     g = torch.Generator().manual_seed(4)
     with torch.no_grad():
-        for net in (fresh.encoder, fresh.fixed_encoder, fresh.actor, fresh.critic):     # not the target copies
-            for p in net.parameters():
+        for name in ("encoder", "fixed_encoder", "checkpoint_encoder", "actor", "checkpoint_actor", "critic"):
+            for p in getattr(fresh, name).parameters():       # the target copies stay: each copy now differs
                 p.add_(0.3 * torch.randn(p.shape, generator=g))
+        for p in fresh.actor_target.parameters():     # the target actor near its bounds, so that mu'(s') plus the
+            p.add_(0.6 * torch.randn(p.shape, generator=g))   # clipped noise leaves [-1, 1] and clamping matters
     fresh.q_min, fresh.q_max = -0.05, 0.05
     return ([agent] if agent is not None else []) + [fresh]
 
@@ -31,7 +36,8 @@ def _batch(agent, B, seed):
     next_window[: B // 4, : k // 2] = 0                                   # some windows reach before an episode start
     reward = torch.randn(B, 1, generator=g)
     not_done = (torch.rand(B, 1, generator=g) > 0.2).float()
-    noise = torch.randn(B, A, generator=g).clamp(-1.5, 1.5)           # wide, so that a' can leave [-1, 1]
+    c = agent.cfg.noise_clip
+    noise = (torch.randn(B, A, generator=g) * 3 * c).clamp(-c, c)    # clipped as promised; a' still leaves [-1, 1]
     return reward, next_window, not_done, noise
 
 
@@ -42,7 +48,8 @@ def _variant(agent, reward, next_window, not_done, noise, enc="fixed_encoder_tar
     with torch.no_grad():
         s_next = next_window[:, -1]
         e = getattr(agent, enc)
-        actor, critic = (agent.actor_target, agent.critic_target) if nets == "target" else (agent.actor, agent.critic)
+        actor, critic = {"target": (agent.actor_target, agent.critic_target), "online": (agent.actor, agent.critic),
+                         "checkpoint": (agent.checkpoint_actor, agent.critic_target)}[nets]
         zs = e.zs(next_window)
         a = actor(s_next, zs) + (noise if add_noise else 0)
         a = a.clamp(-1, 1) if clamp else a
@@ -87,6 +94,14 @@ TD_MISTAKES = {   # mistake: (the variant's keywords, first nudge, more specific
                         "the action a' you feed the target critic can leave the action space",
                         "the actor's output plus the smoothing noise can pass the bounds of the action space "
                         "[-1, 1]; keep a' inside them"),
+    "checkpoint encoder": (dict(enc="checkpoint_encoder"),
+                           "your target reads a different copy of the encoder than the agent does",
+                           "the checkpoint copies act in evaluations; the target is computed with the copy the "
+                           "target critic was trained on (section 'Why three encoders?')"),
+    "checkpoint actor": (dict(nets="checkpoint"),
+                         "eq. 3 bootstraps from other networks than the ones you used",
+                         "the checkpoint actor acts in evaluations; a' comes from the target actor, the copy "
+                         "refreshed at target updates"),
     "no noise": (dict(add_noise=False),
                  "your a' leaves out one ingredient of eq. 3",
                  "eq. 3 smooths the target policy: a' is the target actor's action plus the noise given"),

@@ -20,7 +20,9 @@ def check_bootstrap_ci(fn, rewards=None, threshold=None) -> bool:
     bootstrap interval for the share of states whose reward is above `threshold`, resampling
     the states with replacement.  Compared, within Monte-Carlo error, with the checker's own."""
     rng = np.random.default_rng(5)
-    cases = [(rng.gamma(2.0, 1.0, 800), 3.0), (rng.normal(0, 1, 300), 1.0)]
+    # The last case is small and lopsided (2 of 20 states above the threshold): there the normal
+    # approximation share +- 1.96 se reaches below 0, and the percentile bootstrap does not.
+    cases = [(rng.gamma(2.0, 1.0, 800), 3.0), (rng.normal(0, 1, 300), 1.0), (np.r_[np.full(18, -1.0), 1.0, 2.0], 0.0)]
     if rewards is not None:
         cases.insert(0, (np.asarray(rewards), float(threshold)))
     hints = {}
@@ -35,7 +37,11 @@ def check_bootstrap_ci(fn, rewards=None, threshold=None) -> bool:
             tol = 0.3 * se
             if abs(lo - t_lo) <= tol and abs(hi - t_hi) <= tol:
                 continue
-            if hi - lo < 1e-12:
+            if abs(lo - (share - 1.96 * se)) <= 0.05 * se and abs(hi - (share + 1.96 * se)) <= 0.05 * se:
+                hints["normal"] = ("that is the normal approximation, share +- 1.96 standard errors, not a bootstrap",
+                                   "resample the states with replacement many times and take the 2.5th and 97.5th "
+                                   "percentiles of the resampled shares; on few states the two differ")
+            elif hi - lo < 1e-12:
                 hints["flat"] = ("your interval has no width: do your bootstrap samples differ from each other?",
                                  "each bootstrap sample draws states at random, with replacement, as many as there "
                                  "are states; the shares of the samples then spread")

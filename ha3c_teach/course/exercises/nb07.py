@@ -76,7 +76,8 @@ def check_running_hours(fn) -> bool:
     cases = [(0.02, 0.001, 0.0005, 0.0004, 25_000, 5_000, 10, 1000),
              (0.005, 0.002, 0.001, 0.003, 10_000, 10_000, 5, 500),
              (0.1, 0.0, 0.0, 0.0, 500_000, 1_000_000, 1, 1000),         # updates alone, after a long warm-up
-             (0.0, 0.0, 0.001, 0.0, 10_000, 250_000, 3, 100)]           # evaluation alone
+             (0.0, 0.0, 0.001, 0.0, 10_000, 250_000, 3, 100),           # evaluation's acting alone
+             (0.0, 0.0, 0.0, 0.001, 10_000, 250_000, 3, 100)]           # env steps alone: training's and evaluation's
     try:
         got = [float(_call(fn, *c)) for c in cases]
     except _Raised as e:
@@ -96,8 +97,12 @@ def check_running_hours(fn) -> bool:
         return graded("hours/eval", "your total misses part of the evaluations",
                       "count the evaluations of a run (is there one before any training?), the episodes of each, "
                       "and the steps of each episode; each evaluation step costs an env step too")
-    return graded("hours/other", "updates and evaluations are right; check what every environment step costs",
-                  "each of the run's steps is an env step and an action of the exploring policy")
+    if not math.isclose(got[4], truth[4], rel_tol=1e-6):
+        return graded("hours/env", "try a case where only the environment costs time: your total misses some "
+                      "of its steps", "the env steps are the run's own steps and every step of every evaluation "
+                      "episode")
+    return graded("hours/other", "updates, evaluations and env steps are right; check what every step of the "
+                  "run costs besides", "each of the run's steps is an env step and an action of the exploring policy")
 
 
 def check_stacked_linear(fn) -> bool:
