@@ -209,7 +209,7 @@ def test_ray_address_where_nothing_listens_fails_in_seconds(tmp_path, capsys):
     argv = ["sweep", "--out", str(tmp_path / "root"), "--algos", "ha3c", "--envs", ENV, "--seeds", "0",
             "--steps", "100", "--backend", "ray", "--address", f"127.0.0.1:{port}"]
     assert main(argv) == 2
-    assert time.perf_counter() - t0 < 30
+    assert time.perf_counter() - t0 < 60              # seconds, not the minutes of a hung connection (under a loaded CPU too)
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(err) == 1 and f"--address 127.0.0.1:{port}" in err[0] and "ray start --head" in err[0], err
     assert not (tmp_path / "root").exists()

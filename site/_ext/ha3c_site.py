@@ -296,11 +296,21 @@ def run_note(app, doctree) -> None:
     note = nodes.admonition(classes=["tip", "run-it-yourself"])
     note += nodes.title("", "Run it yourself")
     para = nodes.paragraph()
-    para += nodes.Text("This page shows the outputs the notebook was committed with. To run it, from a clone of "
-                       "the repository (the set-up once):")
+    para += nodes.Text("This page shows the outputs the notebook was committed with. Three ways to run it: "
+                       "from a clone of the repository (the set-up once),")
     note += para
     cmds = f"bash scripts/setup.sh\n. .venv/bin/activate\njupyter lab {nb}\n"
     note += nodes.literal_block(cmds, cmds, language="bash")
+    para = nodes.paragraph()
+    para += nodes.Text("or from the installed package, in any folder (its notebooks, their solutions and the "
+                       "shipped runs come with it; the wheel is built in a clone with pip wheel --no-deps -w dist .),")
+    note += para
+    cmds = (f"pip install torch==2.13.0 dist/ha3c_teach-*.whl\nha3c-teach notebooks course\n"
+            f"jupyter lab course/{nb.split('/')[-1]}\n")
+    note += nodes.literal_block(cmds, cmds, language="bash")
+    para = nodes.paragraph()
+    para += nodes.Text("or read it here, as it is.")
+    note += para
     para = nodes.paragraph()
     para += nodes.Text("Headless: ")
     para += nodes.literal("", f"jupyter nbconvert --to notebook --execute --output-dir course_output {nb}")
