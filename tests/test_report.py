@@ -113,3 +113,26 @@ def test_report_bad_input_is_one_line(args, message, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_intervals_over_few_seeds_hold_their_level_and_the_table_says_which(tmp_path):
+    """A percentile bootstrap over 3 or 5 seeds undercovers; the table's mean interval is Student's t,
+    it names both methods, and warns below 10 seeds with the coverage bootstrap_coverage simulates."""
+    import re
+    from ha3c_teach.lab import report
+    cov = {n: report.bootstrap_coverage(n, sims=2000) for n in (3, 5)}
+    assert 0.72 < cov[3] < 0.80 and 0.80 < cov[5] < 0.88 and report.bootstrap_coverage(40, sims=400) > 0.9
+    rng = np.random.default_rng(1)
+    for a in ("x", "y"):
+        for s, v in enumerate(rng.normal(100, 30, 3)):
+            _fake_run(tmp_path, f"{a}{s}", a, s, [0.0, float(v)])
+    runs = results.find_runs(tmp_path)
+    summary = report.summarize(runs, reps=200)
+    text = report.format_table(summary)
+    assert "mean [95% t CI]" in text and "IQM [95% bootstrap CI]" in text and "Student's t" in text
+    warn = next(line for line in text.splitlines() if line.startswith("warning:"))
+    stated = [int(v) for v in re.findall(r"about (\d+)% at 3 seeds, (\d+)% at 5", warn)[0]]
+    assert abs(stated[0] - 100 * cov[3]) < 2.5 and abs(stated[1] - 100 * cov[5]) < 2.5
+    g = next(g for g in summary["groups"] if g["algorithm"] == "x")
+    m, half = report.mean_ci(np.array([r["evaluations"]["return_mean"][-1] for r in runs if r["info"]["preset"] == "x"]))
+    assert g["mean_t"]["low"] == pytest.approx(m - half) and g["mean_t"]["method"] == "Student t"

@@ -43,6 +43,22 @@ def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray]
     return mean, half
 
 
+SMALL_N = 10          # below this many seeds a percentile bootstrap interval covers less than its level
+
+
+def bootstrap_coverage(n: int, level: float = 0.95, sims: int = 2000, reps: int = 1000, seed: int = 0) -> float:
+    """How often a percentile-bootstrap interval of the mean of n normal scores holds the true mean
+    (simulated).  Its nominal level is `level`; with few seeds it is well below (the resamples of n
+    values cannot spread as far as the sampling distribution does), which is why the course's
+    intervals over seeds are Student's t (`mean_ci`) and Welch's (`difference_ci`)."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(sims, n))                                          # (sims, n): true mean 0
+    idx = rng.integers(0, n, (sims, reps, n))                               # (sims, reps, n) resample indices
+    means = np.take_along_axis(x[:, None, :].repeat(reps, 1), idx, 2).mean(2)   # (sims, reps)
+    lo, hi = np.percentile(means, [50 - level * 50, 50 + level * 50], axis=1)
+    return float(((lo <= 0) & (0 <= hi)).mean())
+
+
 def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
     """Mean of a - b and its Welch confidence interval (independent seeds): (diff, low, high)."""
     from scipy import stats
@@ -212,6 +228,7 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
                                   "excluded_short_runs": g["excluded"],
                                   "average_highest_return": average_highest_return(g["best"]),
                                   "final_return": {"mean": float(g["final"].mean()), "std": float(g["final"].std())},
+                                  "mean_t": _t_interval(g[score], level),
                                   **ests[f"{env}|{algo}"]})
     envs = sorted({e for e, _ in groups})
     for env in envs:
@@ -229,6 +246,12 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
     return summary
 
 
+def _t_interval(x, level: float) -> dict:
+    """The mean over seeds with its Student-t interval (n - 1 degrees of freedom), as a dict."""
+    m, half = mean_ci(np.asarray(x, float), level)
+    return {"point": float(m), "low": float(m - half), "high": float(m + half), "method": "Student t"}
+
+
 def _pairs(algos: list[str], compare) -> list[tuple[str, str]]:
     if compare:
         return [(x, y) for x, y in compare if x in algos and y in algos]
@@ -240,18 +263,24 @@ def _pairs(algos: list[str], compare) -> list[tuple[str, str]]:
 def format_table(summary: dict) -> str:
     pct = f"{summary['level'] * 100:.0f}%"
     s = summary["score"]
-    head = ["env", "algorithm", "seeds", "step", "avg highest return", f"{s}: IQM [{pct} CI]", f"{s}: mean [{pct} CI]"]
+    head = ["env", "algorithm", "seeds", "step", "avg highest return", f"{s}: mean [{pct} t CI]",
+            f"{s}: IQM [{pct} bootstrap CI]"]
     rows = []
     for g in summary["groups"]:
         ahr = g["average_highest_return"]
         rows.append([g["env"], g["algorithm"], str(len(g["seeds"])), str(g["step"]), f"{ahr['mean']:.1f} ± {ahr['std']:.1f}",
-                     _est(g["iqm"]), _est(g["mean"])])
+                     _est(g["mean_t"]), _est(g["iqm"])])
     widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head] + rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     lines.append(f"avg highest return: mean ± std over seeds of each seed's highest evaluation mean up to the step "
-                 f"(docs/decisions.md D18); IQM and mean: rliable, stratified bootstrap, {summary['reps']} resamples, "
-                 f"scores = {summary['score_definition']}")
+                 f"(docs/decisions.md D18); mean: Student's t interval over seeds; IQM: rliable, stratified "
+                 f"percentile bootstrap, {summary['reps']} resamples; scores = {summary['score_definition']}")
+    few = min((len(g["seeds"]) for g in summary["groups"]), default=SMALL_N)
+    if few < SMALL_N:
+        lines.append(f"warning: {few} seed(s) in the smallest group; below {SMALL_N} seeds a percentile bootstrap "
+                     f"interval covers less than {pct} (bootstrap_coverage: about 75% at 3 seeds, 84% at 5), so "
+                     "read the t interval of the mean, and the IQM's interval as too narrow")
     if summary["probability_of_improvement"]:
         lines.append(f"probability of improvement and difference of mean {s} scores ({pct} CIs):")
         for p in summary["probability_of_improvement"]:
