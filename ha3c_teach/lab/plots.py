@@ -95,17 +95,24 @@ def paper_label(algorithm: str, ref: dict, step: str) -> str:
 
 
 def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_env: str | None = None,
-                         level: float = 0.95, paper_table: str = "1", paper_step: str = "300K"):
+                         level: float = 0.95, paper_table: str = "1", paper_step: str = "300K", band: bool = True):
     """Mean evaluation return per preset with a `level` CI band; the paper's numbers for
     `paper_env` (Table `paper_table` at `paper_step`; by default Table 1 at 300K) as dashed
-    marks at the right edge, labelled with the table, metric and time step."""
+    marks at the right edge, labelled with the table, metric and time step.  band=False: each
+    seed's curve (thin) under the mean instead of the band, for groups of very few seeds, whose
+    t band is wide enough to hide what the curves do."""
     import matplotlib.pyplot as plt
     ax = ax or plt.subplots(figsize=(7, 4))[1]
     for preset, g in sorted(groups.items()):
         mean, half = mean_ci(g["returns"], level)
         c = COLORS.get(preset)
-        ax.plot(g["steps"], mean, color=c, label=f"{preset} (n={len(g['seeds'])} seeds)")
-        ax.fill_between(g["steps"], mean - half, mean + half, color=c, alpha=0.2)
+        ax.plot(g["steps"], mean, color=c, lw=2 if not band else 1.5,
+                label=f"{preset} (n={len(g['seeds'])} seeds{'' if band else ': mean, and each seed'})")
+        if band:
+            ax.fill_between(g["steps"], mean - half, mean + half, color=c, alpha=0.2)
+        else:
+            for row in g["returns"]:
+                ax.plot(g["steps"], row, color=c, lw=0.7, alpha=0.6)
     if paper_env:
         ref = paper_numbers(paper_env, step=paper_step, table=paper_table)
         for preset in groups:

@@ -52,11 +52,14 @@ def bootstrap_coverage(n: int, level: float = 0.95, sims: int = 2000, reps: int 
     values cannot spread as far as the sampling distribution does), which is why the course's
     intervals over seeds are Student's t (`mean_ci`) and Welch's (`difference_ci`)."""
     rng = np.random.default_rng(seed)
-    x = rng.normal(size=(sims, n))                                          # (sims, n): true mean 0
-    idx = rng.integers(0, n, (sims, reps, n))                               # (sims, reps, n) resample indices
-    means = np.take_along_axis(x[:, None, :].repeat(reps, 1), idx, 2).mean(2)   # (sims, reps)
-    lo, hi = np.percentile(means, [50 - level * 50, 50 + level * 50], axis=1)
-    return float(((lo <= 0) & (0 <= hi)).mean())
+    hits = 0
+    for start in range(0, sims, 100):                                       # in chunks: (100, reps, n) at a time
+        x = rng.normal(size=(min(100, sims - start), n))                    # (c, n): samples whose true mean is 0
+        idx = rng.integers(0, n, (x.shape[0], reps, n))                     # (c, reps, n) resample indices
+        means = x[np.arange(x.shape[0])[:, None, None], idx].mean(2)        # (c, reps) resampled means
+        lo, hi = np.percentile(means, [50 - level * 50, 50 + level * 50], axis=1)
+        hits += int(((lo <= 0) & (0 <= hi)).sum())
+    return hits / sims
 
 
 def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
@@ -279,7 +282,7 @@ def format_table(summary: dict) -> str:
     few = min((len(g["seeds"]) for g in summary["groups"]), default=SMALL_N)
     if few < SMALL_N:
         lines.append(f"warning: {few} seed(s) in the smallest group; below {SMALL_N} seeds a percentile bootstrap "
-                     f"interval covers less than {pct} (bootstrap_coverage: about 75% at 3 seeds, 84% at 5), so "
+                     f"interval covers less than {pct} (bootstrap_coverage: about 74% at 3 seeds, 83% at 5), so "
                      "read the t interval of the mean, and the IQM's interval as too narrow")
     if summary["probability_of_improvement"]:
         lines.append(f"probability of improvement and difference of mean {s} scores ({pct} CIs):")
