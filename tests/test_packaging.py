@@ -7,11 +7,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_wheel_ships_the_paper_tables(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                        "-w", str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr[-2000:]
-    wheel = next(tmp_path.glob("ha3c_teach-*.whl"))
+def test_wheel_ships_the_paper_tables(tmp_path, built_wheel):
+    wheel = built_wheel[0]
     with zipfile.ZipFile(wheel) as z:
         assert "ha3c_teach/lab/paper_results.json" in z.namelist()
         z.extractall(tmp_path / "site")

@@ -43,17 +43,9 @@ def checked_text(cell) -> str:
 
 
 @pytest.fixture(scope="session")
-def installed(tmp_path_factory):
-    """(environment, scratch target) with only the wheel's ha3c_teach importable."""
-    tmp = tmp_path_factory.mktemp("wheel")
-    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                        str(tmp / "dist"), str(ROOT)], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-3000:]
-    wheel = next((tmp / "dist").glob("ha3c_teach-*.whl"))
-    target = tmp / "site"
-    p = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-3000:]
+def installed(built_wheel):
+    """(environment, scratch target, wheel) with only the wheel's ha3c_teach importable, on another kernel path."""
+    wheel, target = built_wheel
     env = dict(os.environ, PYTHONPATH=str(target), MPLBACKEND="Agg", **OTHER_PATH)
     env.pop("HA3C_FULL", None)
     return env, target, wheel
