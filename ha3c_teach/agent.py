@@ -81,6 +81,8 @@ def make_adam(params, lr: float, fused: bool) -> torch.optim.Adam:
 
 
 class HA3C:
+    """The HA3C agent and its family (TD3, TD7, No-Aug, Copy-Aug, HA3C-LSTM by config): acting, the losses of eq.
+    1, 3 and 4, the LAP-Huber critic loss and priorities, one update, the target refresh of eq. 5."""
     actor_class = Actor             # the policy network; `sac.SACAgent` puts its Gaussian actor here
 
     def __init__(self, state_dim: int, action_dim: int, cfg: Config | None = None,
@@ -299,6 +301,8 @@ class HA3C:
 
     @torch.no_grad()
     def soft_update_targets(self) -> None:
+        """TD3's soft target update (target_update='soft'): theta' <- tau * theta + (1 - tau) * theta' for the
+        actor and the critic."""
         tau = self.cfg.tau
         for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
             for p, tp in zip(net.parameters(), target.parameters()):
@@ -316,6 +320,7 @@ class HA3C:
     _OPTS = ("actor_opt", "critic_opt", "encoder_opt")
 
     def state_dict(self) -> dict:
+        """Every network, optimiser, scalar and the random generator, for an exact resume."""
         # Networks' tensors are cloned: in a many-seeds run they are views into all seeds'
         # stacked weights (multiseed.py), and torch.save would write the whole stack.
         d = {name: {k: v.clone() for k, v in getattr(self, name).state_dict().items()} for name in self._NETS
@@ -327,6 +332,7 @@ class HA3C:
         return d
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         for name in self._NETS + self._OPTS:
             if getattr(self, name, None) is not None:
                 getattr(self, name).load_state_dict(d[name])
@@ -343,12 +349,15 @@ class OneAgent:
         self.agent, self.agents = agent, (agent,)
 
     def loss(self, name: str, *args):
+        """The agent's loss method `name` on these inputs."""
         return getattr(self.agent, name)(*args)
 
     def target(self, reward, next_window, not_done) -> torch.Tensor:
+        """The agent's TD target (eq. 3)."""
         return self.agent.td_target(reward, next_window, not_done)
 
     def step(self, opt: str, loss: torch.Tensor) -> float:
+        """One step of the agent's optimiser `opt` on `loss`; returns the loss."""
         return self.agent.optimizer_step(getattr(self.agent, opt), loss)
 
 

@@ -23,6 +23,8 @@ AGENT_FAMILIES = ("td7", "sac")
 
 @dataclass(frozen=True)
 class Config:
+    """Every hyper-parameter of a run, grouped by the idea it belongs to (Table 5 defaults; each field's help is
+    `train --help`)."""
     # --- Agent family ------------------------------------------------------
     agent: str = field(default="td7", metadata={"help": "actor-critic family (families.AGENTS): td7 (TD3 with TD7's update, used by HA3C), sac (SAC: a tanh-Gaussian policy with entropy tuning, paper H.3)"})
     # --- Historical augmentation (paper §4.1, §5.2, §5.3) -----------------
@@ -81,13 +83,16 @@ class Config:
         validate(self)
 
     def replace(self, **changes) -> "Config":
+        """A copy with `changes` applied (validated again)."""
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """The fields as a plain dict (run.json, state.pt)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> "Config":
+        """A Config from `to_dict`'s output; unknown keys are refused."""
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:

@@ -137,6 +137,8 @@ def _register_dmc(env_id: str) -> None:
 
 
 def make_env(env_id: str, **kwargs) -> gym.Env:
+    """The one place every env is made: Gymnasium ids, `dmc:` names and -P / -V partially observed tasks, checked,
+    with the episode log that makes resume exact."""
     real, partial = split_partial(resolve_env_id(env_id))
     kind = suite(real)
     if kind == "dmc":
@@ -198,6 +200,7 @@ class FlatDictObservation(gym.ObservationWrapper):
                                                 np.concatenate(highs).astype(np.float32), dtype=np.float32)
 
     def observation(self, obs: dict) -> np.ndarray:
+        """The dict observation flattened into one float32 vector, keys in sorted order."""
         return np.concatenate([np.asarray(obs[k], dtype=np.float32).reshape(-1) for k in self.keys])
 
 
@@ -232,6 +235,7 @@ class EpisodeLog(gym.Wrapper):
         self.actions: list[np.ndarray] = []
 
     def reset(self, *, seed=None, options=None):
+        """Reset, remembering the seed (or the generator state) to rebuild the episode on resume."""
         if options is not None:
             raise EnvError("EpisodeLog cannot rebuild an episode reset with options; reset it with options=None")
         self.reset_seed = seed
@@ -240,11 +244,13 @@ class EpisodeLog(gym.Wrapper):
         return self.env.reset(seed=seed)
 
     def step(self, action):
+        """Step, remembering the action."""
         self.actions.append(np.array(action, copy=True))
         return self.env.step(action)
 
 
 def check_spaces(env: gym.Env, env_id: str = "") -> None:
+    """Refuse, in one line, an env whose actions are not a bounded Box or whose states are not a flat vector."""
     act, obs = env.action_space, env.observation_space
     if not isinstance(act, gym.spaces.Box) or not (np.all(np.isfinite(act.low)) and np.all(np.isfinite(act.high))):
         raise EnvError(f"env {env_id!r} has action space {act}; HA3C needs a bounded continuous Box")
@@ -278,6 +284,7 @@ class ActionScaler:
         self.high = space.high.astype(np.float64)
 
     def to_env(self, a: np.ndarray) -> np.ndarray:
+        """An action in [-1, 1] (the agent's range) mapped to the env's [low, high]."""
         return (self.low + (np.asarray(a, dtype=np.float64) + 1.0) * 0.5 * (self.high - self.low)).astype(np.float32)
 
 
@@ -355,6 +362,7 @@ def get_env_state(env: gym.Env) -> dict:
 
 
 def set_env_state(env: gym.Env, state: dict) -> None:
+    """Put the env back in the state `get_env_state` saved (resume in the middle of an episode)."""
     if "episode_log" in state:
         log = state["episode_log"]
         if _wrapper(env, EpisodeLog) is None:

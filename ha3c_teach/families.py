@@ -17,4 +17,5 @@ assert tuple(AGENTS) == AGENT_FAMILIES, "config.AGENT_FAMILIES must name exactly
 
 
 def build_agent(state_dim: int, action_dim: int, cfg: Config, device: str | torch.device = "cpu", seed: int = 0):
+    """An agent of the family that `cfg.agent` names (AGENTS), for these state and action sizes."""
     return AGENTS[cfg.agent](state_dim, action_dim, cfg, device=device, seed=seed)

@@ -53,9 +53,11 @@ class RollingWindow:
         return self.current()
 
     def state_dict(self) -> dict:
+        """The window's states and positions, for resume."""
         return {"states": self.states.clone(), "ep_pos": self.ep_pos.clone(), "head": self.head, "pos": self.pos}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         if tuple(d["states"].shape) != tuple(self.states.shape):
             raise ValueError(f"window state of shape {tuple(d['states'].shape)} does not fit a window of shape "
                              f"{tuple(self.states.shape)}")
@@ -64,6 +66,7 @@ class RollingWindow:
         self.head, self.pos = int(d["head"]), int(d["pos"])
 
     def current(self) -> torch.Tensor:
+        """The current window s_{k,t}, (k, d), zero-padded before the episode's first state."""
         if self.pos < 0:
             raise RuntimeError("RollingWindow.reset(obs) must be called at the start of each episode")
         idx = torch.tensor([self.head], device=self.states.device)

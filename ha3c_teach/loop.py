@@ -46,11 +46,14 @@ from .threads import ThreadPolicy
 
 
 class NonFiniteLoss(RuntimeError):
+    """A loss turned NaN or infinite: the run stops and keeps its last good state."""
     pass
 
 
 @dataclass
 class Trainer:
+    """One run of the online loop (Algorithm 1 in TD7's order): warm-up, bursts, evaluations, resumable state and
+    the run folder."""
     env_id: str
     cfg: Config
     steps: int
@@ -101,6 +104,8 @@ class Trainer:
 
     # ------------------------------------------------------------ evaluation
     def evaluate(self) -> dict:
+        """One evaluation: eval_episodes episodes without exploration noise (the checkpoint policy when checkpoints
+        are on); appends and returns its row."""
         returns = []
         for i in range(self.cfg.eval_episodes):
             seed = self.seed + 10_000 if not self.evaluations and i == 0 else None
@@ -292,6 +297,8 @@ class Trainer:
     _LOOP = ("t", "allow_train", "pending_updates", "eval_due", "ep_return", "ep_steps", "last_return", "best_return")
 
     def state_dict(self) -> dict:
+        """Everything a resume needs: agent, replay, checkpoint tracker, loop counters, env states, random
+        generators, threads."""
         loop = {k: getattr(self, k) for k in self._LOOP}
         loop["wall_s"] = self.wall_s + time.perf_counter() - self._t0
         return {"env_id": self.env_id, "config": self.cfg.to_dict(), "seed": self.seed, "steps": self.steps,
@@ -310,6 +317,7 @@ class Trainer:
         self.write(final=False)
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         self.agent.load_state_dict(d["agent"])
         self.replay.load_state_dict(d["replay"])
         self.tracker.load_state_dict(d["tracker"])
@@ -348,6 +356,8 @@ class Trainer:
 
     # --------------------------------------------------------------- results
     def info(self, final: bool) -> dict:
+        """run.json: provenance (versions, commit, machine, device, threads, precision), config, budget and
+        progress."""
         return {
             "preset": self.preset, "env_id": self.env_id, "env_version": env_version(self.env),
             "env_suite": suite(self.env_id), "env_max_episode_steps": max_episode_steps(self.env),
@@ -364,6 +374,7 @@ class Trainer:
         }
 
     def write(self, final: bool) -> None:
+        """Write evaluations.csv and run.json; when final, also model.pt and the visited states."""
         results.write_evaluations(self.out, self.evaluations)
         results.write_run_json(self.out, self.info(final))
         if final:

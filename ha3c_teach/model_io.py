@@ -91,6 +91,8 @@ def make_agent(env_id: str, preset: str = "ha3c", seed: int = 0, device: str | N
 
 
 def save_model(agent: HA3C, path: Path, env_id: str) -> None:
+    """Write the agent's weights, config and env id to `path` atomically (weights only: load_model reads it without
+    pickle)."""
     _save({"format": MODEL_FORMAT, "env_id": env_id, "config": agent.cfg.to_dict(),
            "state_dim": agent.state_dim, "action_dim": agent.action_dim, "agent": agent.state_dict()}, path)
 

@@ -41,6 +41,7 @@ HISTORY_BRANCHES: dict[str, type] = {}
 
 
 def history_branch(name: str):
+    """Class decorator: register a history branch under `name` in HISTORY_BRANCHES."""
     def register(cls):
         cls.name = name
         HISTORY_BRANCHES[name] = cls
@@ -69,9 +70,11 @@ class History(nn.Module):
             raise ValueError(f"k={cfg.k} is too small for --history {cls.name}: use k >= {cls.min_k}")
 
     def current_input(self, window: torch.Tensor) -> torch.Tensor:
+        """What f's first layer reads of the window: s_t, (B, d)."""
         return window[:, -1]                                            # (B, d) = s_t
 
     def forward(self, window: torch.Tensor) -> torch.Tensor | None:
+        """The compressed past, (B, N), or None for a branch without one."""
         return None
 
 
@@ -82,6 +85,7 @@ class NoHistory(History):
 
     @staticmethod
     def window(k: int) -> int:
+        """The window a config needs with this branch: 1 state."""
         return 1
 
 
@@ -106,11 +110,13 @@ class CNNHistory(History):
 
     @classmethod
     def check(cls, cfg: Config) -> None:
+        """Refuse, in one line, a k below the CNN's kernel."""
         if cfg.k < cls.min_k:
             raise ValueError(f"k={cfg.k} is too small for the history CNN: its kernel spans {CONV_KERNEL} past states, "
                              f"so use k >= {cls.min_k} (or --history lstm/concat/none)")
 
     def past(self, window: torch.Tensor) -> torch.Tensor:
+        """The past states s_{k-1,t-1}, (B, k-1, d)."""
         return window[:, :-1]                                           # (B, k-1, d) = s_{k-1,t-1}
 
     def feature_map(self, past: torch.Tensor) -> torch.Tensor:
@@ -128,11 +134,14 @@ class CNNHistory(History):
         return h.view(B, -1, self.conv.out_channels).transpose(1, 2)    # (B, C, k-3)
 
     def compress_past(self, past: torch.Tensor) -> torch.Tensor:
+        """(B, k-1, d) -> (B, N): the feature map, global max and mean pooling over time, Linear, ELU, AvgL1Norm
+        (D5)."""
         h = self.feature_map(past)                                      # (B, C, k-3)
         pooled = torch.cat([h.amax(-1), h.mean(-1)], dim=-1)            # (B, 2C)
         return avg_l1_norm(F.elu(self.compress(pooled)))                # (B, N)
 
     def forward(self, window: torch.Tensor) -> torch.Tensor:
+        """The compressed past of the window, (B, N)."""
         return self.compress_past(self.past(window))
 
 
@@ -142,6 +151,7 @@ class CopyHistory(CNNHistory):
     help = "Copy-Aug: the CNN sees s_t copied k-1 times"
 
     def past(self, window: torch.Tensor) -> torch.Tensor:
+        """s_t copied k-1 times, (B, k-1, d), in place of the past."""
         s_t = window[:, -1]
         return s_t.unsqueeze(1).expand(-1, self.k - 1, -1)              # (B, k-1, d): s_t, ..., s_t
 
@@ -156,6 +166,7 @@ class ConcatHistory(History):
         self.current_dim = cfg.k * state_dim
 
     def current_input(self, window: torch.Tensor) -> torch.Tensor:
+        """The whole window flattened, (B, k*d)."""
         return window.flatten(1)                                        # (B, k*d)
 
 
@@ -174,6 +185,7 @@ class LSTMHistory(History):
         self.compress = nn.Linear(cfg.lstm_hidden, cfg.N)
 
     def forward(self, window: torch.Tensor) -> torch.Tensor:
+        """(B, k, d) -> (B, N): the LSTM's last hidden state after s_{t-1}, Linear, ELU, AvgL1Norm."""
         _, (h, _) = self.lstm(window[:, :-1])                           # h: (1, B, H) after s_{t-1}
         return avg_l1_norm(F.elu(self.compress(h[-1])))                 # (B, N)
 
@@ -196,6 +208,7 @@ class StateEncoder(nn.Module):
         self.out = nn.Linear(h, cfg.zs_dim)                             # L4
 
     def forward(self, window: torch.Tensor) -> torch.Tensor:
+        """z^s = f(s_{k,t}), (B, zs_dim), from the window (B, k, d)."""
         y = F.elu(self.current(self.history.current_input(window)))     # (B, 256)
         past = self.history(window)                                     # (B, N) or None
         if past is not None:
@@ -212,6 +225,7 @@ class StateActionEncoder(nn.Module):
         self.net = nn.Sequential(nn.Linear(action_dim + Z, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, Z))
 
     def forward(self, zs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """z^{s,a} = g(z^s, a), (B, zs_dim)."""
         return self.net(torch.cat([action, zs], dim=-1))               # (B, Z)
 
 
@@ -224,9 +238,11 @@ class Encoder(nn.Module):
         self.g = StateActionEncoder(action_dim, cfg)
 
     def zs(self, window: torch.Tensor) -> torch.Tensor:
+        """z^s = f(window)."""
         return self.f(window)
 
     def zsa(self, zs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """z^{s,a} = g(z^s, a)."""
         return self.g(zs, action)
 
 
@@ -246,6 +262,7 @@ class Actor(nn.Module):
         self.net = nn.Sequential(nn.Linear(first_in, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, action_dim), nn.Tanh())
 
     def forward(self, s_t: torch.Tensor, zs: torch.Tensor | None = None) -> torch.Tensor:
+        """The action in [-1, 1], (B, A), from s_t and z^s (TD7's actor; plain TD3 without z)."""
         x = torch.cat([zs, avg_l1_norm(self.l0(s_t))], dim=-1) if self.uses_z else s_t
         return self.net(x)                                             # (B, A)
 
@@ -309,6 +326,7 @@ class TwinLinear(nn.Module):
         self.bias = nn.Parameter(torch.stack([l.bias.detach() for l in layers]).unsqueeze(1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Both heads' layer at once: (B, in) shared or (2, B, in) per head -> (2, B, out)."""
         if x.dim() == 2:                                                   # shared input: (B, in)
             return self._shared(x, self.weight) + self.bias
         return torch.baddbmm(self.bias, x, self.weight.transpose(1, 2))    # (2, B, in) -> (2, B, out)
@@ -354,6 +372,7 @@ class Critic(nn.Module):
         self.layers = nn.ModuleList([TwinLinear(i, o, (per_head[0][n], per_head[1][n])) for n, (i, o) in enumerate(sizes)])
 
     def forward(self, s_t, action, zsa=None, zs=None) -> torch.Tensor:
+        """Q_1 and Q_2, (B, 2), from s_t, a and the embeddings z^{s,a}, z^s."""
         sa = torch.cat([s_t, action], dim=-1)                                  # (B, d + A)
         if self.uses_z:
             x = avg_l1_norm(self.layers[0](sa))                                # (2, B, 256)

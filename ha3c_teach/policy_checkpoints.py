@@ -23,6 +23,8 @@ from .config import Config
 
 @dataclass
 class CheckpointTracker:
+    """TD7's policy-checkpoint rules: when to assess, when a policy beats the checkpoint, how many updates a burst
+    owes (App. F)."""
     t_ear: int = 1
     t_lat: int = 10
     T_ear: int = 750_000
@@ -35,6 +37,7 @@ class CheckpointTracker:
 
     @classmethod
     def from_config(cls, cfg: Config) -> "CheckpointTracker":
+        """A tracker with the config's t_ear, t_lat, T_ear and reset weight."""
         return cls(t_ear=cfg.t_ear, t_lat=cfg.t_lat, T_ear=cfg.T_ear,
                    reset_weight=cfg.checkpoint_reset_weight, max_episodes=cfg.t_ear)
 
@@ -75,8 +78,10 @@ class CheckpointTracker:
             self.max_episodes = self.t_lat
 
     def state_dict(self) -> dict:
+        """The counters, for resume."""
         return asdict(self)
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         for key, value in d.items():
             setattr(self, key, value)

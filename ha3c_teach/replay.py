@@ -25,6 +25,8 @@ from .seeding import stream_seed
 
 
 class KOrderReplay:
+    """The k-order LAP replay buffer (section 4.2): each state stored once with its position in its episode,
+    windows s_{k,t} built by index and zero-padded, sampling by priority."""
     def __init__(self, state_dim: int, action_dim: int, k: int, capacity: int = 1_000_000,
                  lap: bool = True, device: str | torch.device = "cpu", seed: int = 0):
         if capacity <= k + 1:
@@ -90,6 +92,7 @@ class KOrderReplay:
 
     @property
     def size(self) -> int:
+        """Rows that hold a stored state (at most the capacity)."""
         return min(self.rows_written, self.capacity)
 
     def __len__(self) -> int:
@@ -134,16 +137,19 @@ class KOrderReplay:
             self.max_priority = float(self.priority[: self.size].max())
 
     def bytes_per_transition(self) -> float:
+        """Memory of one stored transition (all tensors over the capacity)."""
         tensors = (self.state, self.action, self.reward, self.not_done, self.ep_pos, self.priority)
         return sum(t.element_size() * t.nelement() for t in tensors) / self.capacity
 
     def state_dict(self) -> dict:
+        """Every tensor, the counters and the generator, for an exact resume."""
         return {"state": self.state, "action": self.action, "reward": self.reward, "not_done": self.not_done,
                 "ep_pos": self.ep_pos, "priority": self.priority,
                 "scalars": torch.tensor([self.max_priority, self.head, self.rows_written, self.open_row], dtype=torch.float64),
                 "generator": self.generator.get_state()}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         for name in ("state", "action", "reward", "not_done", "ep_pos", "priority"):
             getattr(self, name).copy_(d[name])
         mp, head, written, open_row = d["scalars"].tolist()

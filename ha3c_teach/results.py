@@ -26,6 +26,7 @@ PACKAGES = ("torch", "gymnasium", "mujoco", "numpy", "ha3c_teach", "box2d", "dm_
 
 
 def package_versions() -> dict:
+    """Python's and the main packages' versions (None where not installed), for run.json."""
     out = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -50,6 +51,7 @@ def git_commit() -> str | None:
 
 
 def machine() -> dict:
+    """Platform, processor and core count, for run.json."""
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cpu_count": os.cpu_count()}
 
@@ -67,14 +69,17 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
+    """`atomic_write_bytes` for text."""
     atomic_write_bytes(path, text.encode())
 
 
 def write_run_json(run_dir: Path, info: dict) -> None:
+    """Write run.json atomically, keys sorted."""
     atomic_write_text(Path(run_dir) / "run.json", json.dumps(info, indent=2, sort_keys=True) + "\n")
 
 
 def write_evaluations(run_dir: Path, rows: list[dict]) -> None:
+    """Write evaluations.csv atomically (the columns EVAL_COLUMNS)."""
     lines = [",".join(EVAL_COLUMNS)]
     for row in rows:
         lines.append(",".join(_fmt(row.get(c)) for c in EVAL_COLUMNS))

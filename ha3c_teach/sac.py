@@ -36,6 +36,8 @@ from .nets import GaussianActor
 
 
 class SACAgent(HA3C):
+    """The SAC family (SAC, SALE-SAC, HA3C-SAC by config, H.3): a tanh-Gaussian actor, the soft target with the
+    entropy term, entropy tuning; HA3C's update otherwise."""
     actor_class = GaussianActor
 
     def __init__(self, state_dim: int, action_dim: int, cfg: Config | None = None,
@@ -146,11 +148,13 @@ class SACAgent(HA3C):
     _OPTS = HA3C._OPTS + ("entropy_opt",)
 
     def state_dict(self) -> dict:
+        """HA3C's state plus the entropy coefficient and its optimiser."""
         d = super().state_dict()
         d["log_entropy_coef"] = self.log_entropy_coef.detach().clone()
         return d
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore what `state_dict` saved."""
         super().load_state_dict(d)
         with torch.no_grad():
             self.log_entropy_coef.copy_(d["log_entropy_coef"])

@@ -27,6 +27,8 @@ def check_log_dir(log_dir: str | Path | None) -> None:
 
 
 class TensorBoardLog:
+    """TensorBoard scalars of a run (`train --tensorboard DIR`): losses per update, returns per episode and
+    evaluation."""
     def __init__(self, log_dir: str | Path, purge_step: int | None = None):
         try:
             from torch.utils.tensorboard import SummaryWriter
@@ -55,16 +57,20 @@ class TensorBoardLog:
             self._mark = (step, now)
 
     def episode(self, env_step: int, episode_return: float) -> None:
+        """Log an episode's return at its env step."""
         self.writer.add_scalar("rollout/episode_return", episode_return, env_step)
 
     def evaluation(self, row: dict, updates_per_s: float | None = None) -> None:
+        """Log an evaluation row (and the update rate since the last one)."""
         for key in ("return_mean", "return_std", "best_return_mean"):
             self.writer.add_scalar(f"eval/{key}", row[key], row["step"])
         if updates_per_s is not None:
             self.writer.add_scalar("eval/updates_per_s_since_last", updates_per_s, row["step"])
 
     def flush(self) -> None:
+        """Write what is buffered."""
         self.writer.flush()
 
     def close(self) -> None:
+        """Flush and close the log."""
         self.writer.close()

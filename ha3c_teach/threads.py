@@ -200,6 +200,7 @@ class Registration:
 
     @classmethod
     def release(cls) -> None:
+        """Drop one of this process's runs; the last one removes its entry."""
         if cls.count <= 0:
             return
         cls.count -= 1
@@ -230,6 +231,7 @@ class ThreadPolicy:
 
     @property
     def shared(self) -> bool:
+        """True when the rule decides the count (no threads given, none set by the caller)."""
         return self.given is None
 
     def __enter__(self) -> "ThreadPolicy":
@@ -249,6 +251,7 @@ class ThreadPolicy:
             _set(self._before)                             # the process as it was before the run
 
     def describe(self) -> dict:
+        """run.json's threads: the rule, why, the count (now = min = max) and torch's default."""
         why = {"given": "--threads (or Trainer(threads=...))",
                "kept on resume": "the count the run started with (state.pt), so that it computes as in one go",
                "shared": f"torch's default ({DEFAULT}, one per core) less the threads held by the other runs of "

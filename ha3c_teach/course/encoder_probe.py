@@ -50,6 +50,7 @@ class StateProbe(nn.Module):
         self.readout = nn.Linear(cfg.zs_dim, state_dim)
 
     def forward(self, window, action):
+        """The predicted next state, (B, d), from a window and an action."""
         return self.readout(self.encoder.zsa(self.encoder.zs(window), action))
 
 

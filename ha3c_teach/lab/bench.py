@@ -52,6 +52,7 @@ def matmul_peak(device, sizes=(512, 1024, 2048), repeats: int = 5) -> float:
 
 
 def filled_replay(state_dim, action_dim, k, n, device, lap=True) -> KOrderReplay:
+    """A k-order replay of n random transitions (for timing updates)."""
     rb = KOrderReplay(state_dim, action_dim, k, capacity=n + n // 10 + 10, lap=lap, device=device)
     rng = np.random.default_rng(0)
     s = rng.normal(size=state_dim)
@@ -156,6 +157,7 @@ def load_baseline(ref: str):
 
 def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512),
         amp: str = "off", baseline: str | None = None) -> dict:
+    """Every benchmark of `bench` (update rates, FLOP use, replay memory, acting cost), as one dict."""
     from ..model_io import pick_device
     dev = pick_device(device)
     base_pkg = load_baseline(baseline) if baseline else None
@@ -203,6 +205,7 @@ def acting_cost(agent, rb, repeats: int, device, n: int = 50) -> tuple[float, fl
 
 
 def format_table(res: dict) -> str:
+    """`run`'s result as the table `bench` prints."""
     lines = [f"device: {res['device']} | torch {res['torch']} | threads {res['threads']} | amp {res['amp']} | "
              f"fp32 matmul peak {res['peak_gflops']:.1f} GFLOP/s (fractions below are of this fp32 peak)",
              "", f"{'preset':8s} {'batch':>5s} {'updates/s (median)':>19s} {'best':>7s} {'GFLOP/update':>13s} {'of peak':>8s}"]

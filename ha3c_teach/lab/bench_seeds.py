@@ -44,6 +44,7 @@ def _rate(fn, updates_per_call: int, seconds: float) -> float:
 
 
 def one_process(preset: str, seeds: int, batch: int, stacked: bool, seconds: float, device="cpu", amp="off") -> float:
+    """Updates per second summed over `seeds` agents in one process, stacked or one after the other."""
     from .multiseed import Stacked
     agents, replays = _agents(preset, seeds, batch, device, amp)
     if stacked and seeds > 1:
@@ -71,6 +72,7 @@ def processes(preset: str, seeds: int, batch: int, threads: int, seconds: float,
 
 def run(presets=("ha3c",), seeds: int = 4, batches=(256,), seconds: float = 20.0, device="cpu", amp="off",
         progress=print) -> dict:
+    """`bench --seeds S`: stacked, in turn and separate processes, per preset and batch."""
     from ..model_io import pick_device
     from ..results import machine
     from .running_time import cpu_name
@@ -95,6 +97,7 @@ def run(presets=("ha3c",), seeds: int = 4, batches=(256,), seconds: float = 20.0
 
 
 def format_table(res: dict) -> str:
+    """`run`'s result as a table."""
     lines = [f"{res['what']}; {res['threads']} threads, {res['device']}, {res['machine'].get('cpu', '')}",
              f"{'preset':10s} {'batch':>5s} {'seeds':>5s} {'processes':>10s} {'stacked':>8s} {'in turn':>8s} "
              f"{'stacked/processes':>18s}"]

@@ -92,6 +92,7 @@ def max_side_by_side() -> int:
 
 
 def format_row(r: dict) -> str:
+    """One row of `bench --side-by-side`'s table."""
     together = ", ".join(f"{u:.1f}" for u in r["together"])
     slow = r["alone"] / (sum(r["together"]) / len(r["together"]))
     return (f"{r['preset']:8s} {r['batch']:5d} {r['how']:17s} {r['alone']:8.1f} ({r['alone_threads']} thr) "
@@ -99,6 +100,7 @@ def format_row(r: dict) -> str:
 
 
 def format_table(res: dict) -> str:
+    """`run`'s result as the table `bench --side-by-side` prints."""
     lines = [f"{res['what']}; {res['seconds']:.0f} s each; torch's default: {res['torch_default_threads']} threads; "
              f"{res['machine'].get('cpu', '')}",
              f"{'preset':8s} {'batch':>5s} {'threads':17s} {'alone':>8s} {'':7s} {'at once':>16s}"]

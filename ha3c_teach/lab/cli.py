@@ -24,6 +24,7 @@ def _add_config_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `python -m ha3c_teach` and its commands."""
     p = argparse.ArgumentParser(prog="python -m ha3c_teach", description="HA3C, taught and reimplemented.")
     p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
     sub = p.add_subparsers(dest="command", required=True)
@@ -156,6 +157,7 @@ def _say_if_bf16_is_emulated(cfg, device) -> None:
 
 
 def cmd_train(args) -> int:
+    """`train`: one run, many seeds (`--seeds`), a peer (`sb3:...`) or a resume."""
     from ..loop import Trainer
     from ..agent import resolve_amp
     from ..model_io import load_state, pick_device
@@ -314,6 +316,7 @@ def _train_seeds(args, overrides, command, common) -> int:
 
 
 def cmd_bench(args) -> int:
+    """`bench`: update rates and the other measurements (`--running-time`, `--seeds`, `--side-by-side`)."""
     from ..threads import ThreadPolicy
     _set_threads(args.threads)
     if args.repeats < 1:
@@ -360,6 +363,7 @@ def _bench(args) -> int:
 
 
 def cmd_info(args) -> int:
+    """`info`: the parameter count of each network of a preset."""
     import json
     from ..agent import parameter_counts
     from ..model_io import make_agent
@@ -380,6 +384,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    """`plot`: learning curves of run folders against the paper's numbers."""
     from .plots import plot_runs_to_file
     plot_runs_to_file(args.runs, args.out)
     print(f"wrote {args.out}")
@@ -387,6 +392,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_notebooks(args) -> int:
+    """`notebooks DIR`: write the course into a folder (shipped.write_course)."""
     from ..shipped import write_course
     done = write_course(args.dir, force=args.force)
     print(f"wrote {len(done['written'])} file(s) into {args.dir} ({len(done['unchanged'])} already up to date) and "
@@ -395,16 +401,19 @@ def cmd_notebooks(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    """`sweep`: a grid of runs (sweep.py)."""
     from .sweep import cmd_sweep
     return cmd_sweep(args)
 
 
 def cmd_report(args) -> int:
+    """`report`: the statistics of run folders (report.py)."""
     from .report import cmd_report
     return cmd_report(args)
 
 
 def main(argv=None) -> int:
+    """Run one command; bad input gives one line on stderr and exit code 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -156,6 +156,7 @@ def loop_settings(small: bool = False, overrides: dict | None = None) -> dict:
 
 
 def library_versions() -> dict:
+    """The installed versions of stable-baselines3 and sb3-contrib."""
     out = {}
     for name in ("stable-baselines3", "sb3-contrib"):
         try:
@@ -166,6 +167,7 @@ def library_versions() -> dict:
 
 
 def budget_label(small: bool, steps: int, overrides: dict) -> str:
+    """run.json's budget label of a peer run: small, paper or reduced (what differs)."""
     if small:
         return "small (--small): not the paper's budget"
     given = [f"{k}={v}" for k, v in sorted(overrides.items()) if v is not None]
@@ -207,9 +209,11 @@ class PeerRun:
 
     @property
     def wall_s(self) -> float:
+        """Seconds since the run started."""
         return time.perf_counter() - self._t0
 
     def evaluate(self) -> dict:
+        """One evaluation (eval_episodes deterministic episodes), as the loop does; appends and returns its row."""
         returns = []
         for i in range(self.loop["eval_episodes"]):   # as the loop: the very first evaluation episode is seeded
             seed = self.seed + 10_000 if not self.evaluations and i == 0 else None
@@ -225,6 +229,7 @@ class PeerRun:
         return row
 
     def info(self) -> dict:
+        """run.json of the peer run: the package's fields plus every hyper-parameter and its source."""
         from ..envs import env_version, max_episode_steps, suite
         p = PEERS[self.algo]
         return {
@@ -244,11 +249,13 @@ class PeerRun:
         }
 
     def write(self) -> None:
+        """Write evaluations.csv and run.json into the run folder."""
         self.out.mkdir(parents=True, exist_ok=True)
         results.write_evaluations(self.out, self.evaluations)
         results.write_run_json(self.out, self.info())
 
     def run(self) -> list[dict]:
+        """Train with the library, evaluating at step 0 and every eval_freq steps; returns the evaluations."""
         from stable_baselines3.common.callbacks import BaseCallback
         from tqdm.auto import tqdm
         run = self

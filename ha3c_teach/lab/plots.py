@@ -130,6 +130,7 @@ def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_
 
 
 def plot_runs_to_file(paths, out: Path) -> None:
+    """`plot`: the learning curves of the runs under `paths`, per env, saved to `out`."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -264,6 +264,7 @@ def _pairs(algos: list[str], compare) -> list[tuple[str, str]]:
 
 
 def format_table(summary: dict) -> str:
+    """`summarize`'s result as the table `report` prints, with its methods and warnings."""
     pct = f"{summary['level'] * 100:.0f}%"
     s = summary["score"]
     head = ["env", "algorithm", "seeds", "step", "avg highest return", f"{s}: mean [{pct} t CI]",
@@ -356,6 +357,7 @@ def _save(fig, path: Path, plt) -> str:
 
 # -------------------------------------------------------------- the command
 def add_parser(sub) -> None:
+    """The `report` command's options."""
     import argparse
     r = sub.add_parser("report", help="statistics over run folders: average highest return, rliable IQM / mean with "
                                       "bootstrap CIs, probability of improvement, performance profiles")
@@ -378,6 +380,7 @@ def add_parser(sub) -> None:
 
 
 def cmd_report(args) -> int:
+    """`report`: the table (or JSON) and, with --figures, the figures."""
     if args.reps < 1:
         raise ValueError(f"--reps {args.reps} must be >= 1")
     if not 0 < args.level < 1:

@@ -151,6 +151,7 @@ def measure(presets=("td3", "sac", "td7", "ha3c", "ha3c_lstm"), peers=("sb3:sac"
 
 
 def format_table(res: dict) -> str:
+    """A running-time result as the table notebook 07 prints."""
     lines = [f"{res['env']}, hours per {res['steps']:,} steps on {res['device']} ({res['threads']} threads, torch {res['torch']}); "
              f"env.step {res['t_env'] * 1e3:.3f} ms", "",
              f"{'algo':10s} {'hours':>7s} {'update ms':>10s} {'batch':>6s} {'act ms':>7s} {'eval act ms':>12s}"]

@@ -35,6 +35,7 @@ from .sweep_index import Index, check_root, resolved_settings
 
 # -------------------------------------------------------------- the command
 def default_jobs() -> int:
+    """Runs at a time by default: the cores this process may use."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:
@@ -42,6 +43,7 @@ def default_jobs() -> int:
 
 
 def add_parser(sub, add_config_options) -> None:
+    """The `sweep` command's options."""
     import argparse
     s = sub.add_parser("sweep", help="run presets x envs x seeds x config values, one run folder each",
                        description="Runs the Cartesian product of --algos, --envs, --seeds and each --set's values, "
@@ -74,6 +76,7 @@ def add_parser(sub, add_config_options) -> None:
 
 
 def cmd_sweep(args) -> int:
+    """`sweep`: plan, validate and run the grid; exit 0 done, 1 some failed, 130 interrupted."""
     from tqdm.auto import tqdm
     grid = build_grid(args)
     spec_out = load_spec(args.spec).get("out") if args.spec else None

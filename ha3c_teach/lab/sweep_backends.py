@@ -25,6 +25,7 @@ RETURNED_FILES = ("sweep_run.json", "run.json", "evaluations.csv", "train.log")
 
 # ------------------------------------------------------------ one run
 def train_command(spec: RunSpec, out: Path, resume: bool, opts: dict) -> list[str]:
+    """The `train` command line of one run of a sweep (a start or a resume)."""
     cmd = [sys.executable, "-m", "ha3c_teach", "train"]
     common = ["--steps", str(spec.steps), "--no-progress", "--threads", "1", "--device", opts["device"],
               "--save-every", str(opts["save_every"]), "--save-states", str(opts["save_states"])]

@@ -51,6 +51,7 @@ def parse_value(key: str, text, where: str = "--set"):
 
 
 def check_key(key: str, where: str = "--set") -> None:
+    """Refuse, in one line, a key that is not a Config field."""
     if key not in _field_types():
         raise SweepError(f"{where} {key}: not a config field (the fields are the options of `train --help`, "
                          f"with '_' for '-', e.g. batch_size)")
@@ -72,6 +73,7 @@ def parse_set(items: list[str]) -> dict:
 
 
 def parse_list(text: str, what: str) -> list[str]:
+    """'a,b' -> ['a', 'b']; an empty list is refused."""
     items = [x.strip() for x in str(text).split(",") if x.strip()]
     if not items:
         raise SweepError(f"--{what} is empty; give a comma-separated list")
@@ -109,11 +111,13 @@ def swept_items(values: dict) -> tuple:
 
 
 def algo_tag(algo: str) -> str:
+    """An algo name as a folder name (sb3:sac -> sb3-sac)."""
     return re.sub(r"[^A-Za-z0-9_.-]", "-", algo)        # sb3:sac -> sb3-sac
 
 
 @dataclass(frozen=True)
 class RunSpec:
+    """One run of a sweep: what makes it, and where its folder is."""
     algo: str
     env: str
     seed: int
@@ -124,6 +128,7 @@ class RunSpec:
 
     @property
     def overrides(self) -> dict:
+        """The config values given to the run: the fixed options and its swept values."""
         return {**dict(self.options), **dict(self.swept)}
 
     @property
@@ -133,6 +138,7 @@ class RunSpec:
 
     @property
     def folder(self) -> str:
+        """ROOT-relative folder of the run: env/label/seed<s>."""
         return f"{algo_tag(self.env)}/{self.label}/seed{self.seed}"
 
     def identity(self) -> dict:
@@ -143,6 +149,7 @@ class RunSpec:
 
 @dataclass
 class Grid:
+    """A sweep's grid: presets x envs x seeds x swept values, less the excluded patterns."""
     algos: list
     envs: list
     seeds: list
@@ -161,6 +168,7 @@ class Grid:
                    for pat in self.exclude)
 
     def runs(self) -> list[RunSpec]:
+        """Every run of the grid, all settings of a seed before the next seed."""
         out: dict[str, RunSpec] = {}
         opts = tuple(sorted(self.options.items()))
         for sub in self.sets or [{}]:

@@ -101,6 +101,7 @@ class Index:
                 self.rows = {}
 
     def plan(self, spec: RunSpec, state: str) -> None:
+        """Record a run of the plan with the state it is found in (done, resume, restart, new)."""
         row = self.rows.get(spec.folder, {})
         status = {"done": "done", "resume": "interrupted", "restart": "interrupted"}.get(state, "pending")
         if row.get("status") == "failed" and state != "done":
@@ -114,11 +115,13 @@ class Index:
         self.rows[spec.folder] = row
 
     def update(self, folder: str, **values) -> None:
+        """Change a run's row and write the index (thread-safe)."""
         with self.lock:
             self.rows[folder].update(values, updated=time.strftime("%Y-%m-%dT%H:%M:%S"))
             self.write()
 
     def write(self) -> None:
+        """Write index.csv and index.json atomically."""
         rows = [self.rows[k] for k in sorted(self.rows)]
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=INDEX_COLUMNS, extrasaction="ignore")

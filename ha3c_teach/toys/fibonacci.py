@@ -78,11 +78,14 @@ class FibonacciEnv(gym.Env):
         return np.array([self.seq[self.index]], dtype=np.float64)
 
     def reset(self, *, seed=None, options=None):
+        """Start at s_0 = l(1) = 1 (info holds the index of the current number)."""
         super().reset(seed=seed)
         self.index, self.steps = 1, 0          # s_0 = l_1
         return self._obs(), {"index": self.index}
 
     def step(self, action):
+        """Reward 1 when the action is the next number, which the state then moves to; terminated at the order,
+        truncated after max_steps."""
         a = int(action)
         self.steps += 1
         correct = a == self.seq[self.index + 1]
@@ -148,6 +151,7 @@ def snap(w: np.ndarray, grid: float | None) -> np.ndarray:
 
 @dataclass
 class CEMResult:
+    """What `train_cem` returns: the final weights and the best return per iteration."""
     weights: np.ndarray
     curve: list                                          # best return in the population, per iteration
     elite_mean: list = field(default_factory=list)       # mean return of the elites, per iteration
@@ -188,6 +192,7 @@ def train_cem(order: int, history: bool, seed: int, iterations: int = 60, popula
 
 @dataclass
 class OccamResult:
+    """What `train_occam` returns: the weights found and the coarsest grid that walked the training sequence."""
     weights: np.ndarray
     grid: float              # the coarsest grid on which the training sequence was walked (or the finest tried)
     solved: bool             # whether any grid walked the training sequence to its end

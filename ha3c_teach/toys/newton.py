@@ -32,6 +32,8 @@ def force(omega: np.ndarray) -> np.ndarray:
 
 
 class NewtonEnv(gym.Env):
+    """App. C.2's Newton MDP with the package's own force field: the state is (m, v, Omega), mass, velocity and the
+    field's parameters; the action predicts the next velocity."""
     metadata = {"render_modes": []}
 
     def __init__(self, horizon: int = HORIZON, dt: float = DT):
@@ -43,6 +45,7 @@ class NewtonEnv(gym.Env):
         return np.concatenate([[self.m], self.v, self.omega])
 
     def reset(self, *, seed=None, options=None):
+        """A random mass, force field Omega and velocity."""
         super().reset(seed=seed)
         rng = self.np_random
         self.m = rng.uniform(0.5, 2.0)
@@ -52,6 +55,8 @@ class NewtonEnv(gym.Env):
         return self._obs(), {}
 
     def step(self, action):
+        """One time step of v under the field; the reward is minus the distance of the action from the new
+        velocity."""
         self.v = self.v + force(self.omega) / self.m * self.dt
         reward = -float(np.linalg.norm(np.asarray(action, dtype=np.float64) - self.v))
         self.t += 1
@@ -96,6 +101,7 @@ class VelocityPredictor(nn.Module):
                                  nn.Linear(hidden, 2))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The predicted next velocity, (B, 2): the current one plus a learnt correction."""
         v_t = x[:, -6:-4]                 # the current velocity s_t[1:3] (s_t is last in the window)
         return v_t + self.mlp((x - self.mean) / self.std)
 

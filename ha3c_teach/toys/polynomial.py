@@ -36,6 +36,8 @@ CLOSED_FORM = {"w_prev": np.array([0.0, 1.0]), "w_now": np.array([1.0, 1.0]), "b
 
 
 class PolynomialEnv(gym.Env):
+    """App. C.1's polynomial MDP: s_t = [beta_t, beta_{t+2}], squared at each step (eq. 7); the action that earns 0
+    is target(s_t) (eq. 6)."""
     metadata = {"render_modes": []}
 
     def __init__(self, horizon: int = HORIZON, beta_range: tuple[float, float] = BETA_RANGE):
@@ -47,6 +49,7 @@ class PolynomialEnv(gym.Env):
         self.action_space = gym.spaces.Box(-10.0, 10.0, shape=(1,), dtype=np.float64)
 
     def reset(self, *, seed=None, options=None):
+        """s_0 = [beta_0, beta_0^4] = [beta_0, beta_2], beta_0 drawn in beta_range."""
         super().reset(seed=seed)
         b0 = self.np_random.uniform(*self.beta_range)
         self.s = np.array([b0, b0**4], dtype=np.float64)    # s_0 = [beta_0, beta_2]
@@ -59,6 +62,7 @@ class PolynomialEnv(gym.Env):
         return s[..., 0] + np.sqrt(s[..., 1]) + s[..., 1]
 
     def step(self, action):
+        """Reward minus |action - target(s_t)| (eq. 6), then s_{t+1} = s_t * s_t (eq. 7)."""
         r = -abs(float(np.asarray(action).reshape(-1)[0]) - float(self.target(self.s)))   # eq. 6
         self.s = self.s * self.s                                                           # eq. 7
         self.t += 1

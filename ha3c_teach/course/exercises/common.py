@@ -15,11 +15,13 @@ from typing import Callable
 
 # ------------------------------------------------------------------ the verdicts
 def correct(detail: str = "") -> bool:
+    """Print 'Correct' (with what was checked) and return True."""
     print("Correct" + (f" ({detail})" if detail else ""))
     return True
 
 
 def not_yet(hint: str) -> bool:
+    """Print 'Not yet: <hint>' and return False."""
     print(f"Not yet: {hint}")
     return False
 
