@@ -66,3 +66,13 @@ def test_every_public_name_is_on_its_api_page():
             missing[mod] = lost
     assert not missing, "names missing from the API reference: " + "; ".join(
         f"{m}: {', '.join(v[:6])}" for m, v in sorted(missing.items()))
+
+
+def test_notebook_pages_do_not_show_the_test_marker():
+    """`# NBVAL_CHECK_OUTPUT` is for the test suite, not for a reader: the site hides it in code cells."""
+    if not (HTML / "index.html").exists():
+        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
+    pages = sorted((HTML / "notebooks").glob("*.html"))
+    assert len(pages) >= 9
+    shown = [p.name for p in pages if "NBVAL_CHECK_OUTPUT" in p.read_text()]
+    assert not shown, f"the test marker shows on {shown}"

@@ -457,6 +457,24 @@ def link_decisions_in_code(app, exc) -> None:
             page.write_text(new)
 
 
+# ------------------------------------------------------------------------------------------ test markers
+MARKER = "# NBVAL_CHECK_OUTPUT"
+
+
+def hide_test_markers(app, doctree) -> None:
+    """`# NBVAL_CHECK_OUTPUT` tells the test suite to compare a cell's output; it is not course content, so the
+    notebook pages show the cell without it."""
+    if not app.env.docname.startswith("notebooks/"):
+        return
+    for block in list(doctree.findall(nodes.literal_block)):
+        text = block.astext()
+        if MARKER not in text:
+            continue
+        kept = "\n".join(line for line in text.split("\n") if line.strip() != MARKER)
+        block.children = [nodes.Text(kept)]
+        block.rawsource = kept
+
+
 def setup(app):
     app.add_config_value("ha3c_decisions", [], "env")
     app.connect("config-inited", mirror_sources)
@@ -465,6 +483,7 @@ def setup(app):
     app.connect("autodoc-process-docstring", plain_docstrings)
     app.connect("doctree-read", fold_solutions)
     app.connect("doctree-read", run_note)
+    app.connect("doctree-read", hide_test_markers)
     app.connect("doctree-read", decision_anchors)
     app.connect("doctree-resolved", link_decisions)
     app.connect("build-finished", link_decisions_in_code)
