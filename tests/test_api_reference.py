@@ -76,3 +76,15 @@ def test_notebook_pages_do_not_show_the_test_marker():
     assert len(pages) >= 9
     shown = [p.name for p in pages if "NBVAL_CHECK_OUTPUT" in p.read_text()]
     assert not shown, f"the test marker shows on {shown}"
+
+
+def test_the_site_has_a_404_page_its_indexes_linked_and_says_where_to_start():
+    if not (HTML / "index.html").exists():
+        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
+    assert 'href="index.html"' in (HTML / "404.html").read_text()
+    api = (HTML / "_generated" / "api" / "index.html").read_text()
+    assert "genindex.html" in api and "py-modindex.html" in api
+    assert (HTML / "genindex.html").exists() and (HTML / "py-modindex.html").exists()
+    landing = (HTML / "index.html").read_text()
+    start = landing.find("Start here")
+    assert 0 < start < landing.find('id="for-whom"') and "notebooks/00_overview.html" in landing[start:start + 400]

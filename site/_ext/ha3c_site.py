@@ -100,7 +100,7 @@ def write_api(app) -> None:
     order = list(GROUPS) + sorted(g for g in groups if g not in GROUPS)
     lines = ["# Package reference", "",
              f"Generated from the docstrings of `{PACKAGE}` at build time: one page per module, grouped as the "
-             "package is laid out.", ""]
+             "package is laid out. Every name in one list: {ref}`genindex`; every module: {ref}`modindex`.", ""]
     for group in order:
         if group not in groups:
             continue
