@@ -66,6 +66,8 @@ def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[fl
     """Mean of a - b and its Welch confidence interval (independent seeds): (diff, low, high)."""
     from scipy import stats
     a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) < 2 or len(b) < 2:                        # one seed has no spread: no interval, and no warning
+        return float(a.mean() - b.mean()), float("nan"), float("nan")
     va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
     dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     half = stats.t.ppf(0.5 + level / 2, dof) * np.sqrt(va + vb)
