@@ -17,9 +17,9 @@ import re
 from pathlib import Path
 
 import pytest
+from nbcells import is_checked, output_text
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
-MARK = "NBVAL_CHECK_OUTPUT"
 MAX_DIGITS = 4          # 26.80 or -104.1 at most: a float's 5th digit is already a rounding matter
 
 SCIENTIFIC = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?[eE][-+]?\d+(?![\w.])")
@@ -33,15 +33,8 @@ def checked_cells(path):
     """(nbval's cell number, source, stored text) of each checked code cell of one notebook."""
     cells = [c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code"]
     for n, c in enumerate(cells):
-        source = "".join(c["source"])
-        if MARK in source or "nbval-check-output" in c.get("metadata", {}).get("tags", []):
-            text = ""
-            for o in c.get("outputs", []):
-                if o["output_type"] == "stream":
-                    text += "".join(o["text"])
-                elif "data" in o and "text/plain" in o["data"]:
-                    text += "".join(o["data"]["text/plain"])
-            yield n, source, text
+        if is_checked(c):
+            yield n, "".join(c["source"]), output_text(c)
 
 
 def significant_digits(whole: str, frac: str) -> int:

@@ -15,11 +15,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from nbcells import is_checked, output_text
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted(p.name for p in (ROOT / "notebooks").glob("*.ipynb"))
 OTHER_PATH = {"ATEN_CPU_CAPABILITY": "default", "DNNL_MAX_CPU_ISA": "AVX2"}
-CHECK = "NBVAL_CHECK_OUTPUT"
 # Runs one notebook in its folder with nbclient (the kernel inherits this process's environment).
 EXECUTE = """
 import sys, nbformat
@@ -29,17 +29,6 @@ nb = nbformat.read(path, as_version=4)
 NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": sys.argv[3]}}).execute()
 nbformat.write(nb, out)
 """
-
-
-def checked_text(cell) -> str:
-    """What nbval compares in a checked cell here: stdout and plain-text results (conftest.py skips the rest)."""
-    text = ""
-    for o in cell.get("outputs", []):
-        if o.get("output_type") == "stream" and o.get("name") == "stdout":
-            text += "".join(o["text"])
-        elif o.get("output_type") in ("execute_result", "display_data") and "text/plain" in o.get("data", {}):
-            text += "".join(o["data"]["text/plain"])
-    return text
 
 
 @pytest.fixture(scope="session")
@@ -99,8 +88,10 @@ def test_notebook_runs_from_the_wheel_and_its_checked_outputs_hold_on_another_ke
     ran = json.loads(out.read_text())["cells"]
     differ = []
     for i, (a, b) in enumerate(zip(stored, ran)):
-        if a["cell_type"] == "code" and CHECK in "".join(a["source"]) and checked_text(a) != checked_text(b):
-            differ.append(f"cell {i}:\n--- stored\n{checked_text(a)}\n--- on {OTHER_PATH}\n{checked_text(b)}")
+        # what nbval compares here: stdout and plain-text results (conftest.py skips stderr)
+        stored, now = output_text(a, streams=("stdout",)), output_text(b, streams=("stdout",))
+        if is_checked(a) and stored != now:
+            differ.append(f"cell {i}:\n--- stored\n{stored}\n--- on {OTHER_PATH}\n{now}")
     assert not differ, "\n".join(differ)
     solution = handout / "solutions" / name.replace(".ipynb", ".py")
     p = subprocess.run([sys.executable, str(solution)], cwd=handout, env=env, capture_output=True, text=True,
