@@ -14,27 +14,45 @@ def one_torch_thread():
 
 @pytest.fixture(scope="session")
 def built_wheel(tmp_path_factory):
-    """(the wheel built from this checkout, a folder where it is installed with --no-deps), made once
-    for all xdist workers: pip builds in the source tree (build/, *.egg-info), so two builds at once
-    would collide; the first worker builds under a lock, the others reuse it."""
+    """(the wheel built from this checkout, the scratch folder of tests/wheelcourse.py: site/ holds it
+    installed with --no-deps, course/ the notebooks it hands out).  scripts/test.sh makes that folder
+    before pytest starts and names it in HA3C_WHEEL_DIR; otherwise it is made here, once for all xdist
+    workers: pip builds in the source tree (build/, *.egg-info), so the first worker builds under a
+    lock and the others reuse it."""
+    import os
+    from pathlib import Path
+    from filelock import FileLock
+    import wheelcourse
+    given = os.environ.get("HA3C_WHEEL_DIR")
+    scratch = Path(given) if given else tmp_path_factory.getbasetemp().parent / "built_wheel"
+    scratch.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(scratch.parent / f".{scratch.name}.lock")):
+        try:
+            return wheelcourse.prepare(scratch), scratch
+        except RuntimeError as e:
+            pytest.fail(str(e))
+
+
+@pytest.fixture(scope="session")
+def built_site(tmp_path_factory):
+    """site/_build/html (or $HA3C_SITE_HTML): built by `bash scripts/site.sh` (warnings are errors) when it has
+    no index.html -- scripts/test.sh removes it first, so the suite reads the site this checkout builds, built
+    while the other worker runs other tests.  Once for all xdist workers, under a lock; a failed build fails
+    every test that reads the site, with the build's warnings."""
+    import os
     import subprocess
-    import sys
     from pathlib import Path
     from filelock import FileLock
     root = Path(__file__).resolve().parent.parent
-    shared = tmp_path_factory.getbasetemp().parent / "built_wheel"      # one folder for all workers of this run
-    shared.mkdir(exist_ok=True)
-    with FileLock(str(shared / ".lock")):
-        done = shared / "done"
-        if not done.exists():
-            import shutil
-            shutil.rmtree(root / "build", ignore_errors=True)            # no stale files of an older build
-            p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
-                                str(shared / "dist"), str(root)], capture_output=True, text=True, timeout=600)
-            assert p.returncode == 0, p.stderr[-3000:]
-            wheel = next((shared / "dist").glob("ha3c_teach-*.whl"))
-            p = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
-                                str(shared / "site"), str(wheel)], capture_output=True, text=True, timeout=600)
-            assert p.returncode == 0, p.stderr[-3000:]
-            done.write_text(wheel.name)
-        return shared / "dist" / done.read_text(), shared / "site"
+    html = Path(os.environ.get("HA3C_SITE_HTML", root / "site" / "_build" / "html"))
+    shared = tmp_path_factory.getbasetemp().parent
+    with FileLock(str(shared / ".built_site.lock")):
+        failed = shared / "built_site_failed"
+        if not failed.exists() and not (html / "index.html").exists():
+            p = subprocess.run(["bash", str(root / "scripts" / "site.sh")], cwd=root, capture_output=True, text=True,
+                               timeout=1800)
+            if p.returncode:
+                failed.write_text(f"bash scripts/site.sh failed (exit {p.returncode}):\n{(p.stdout + p.stderr)[-6000:]}")
+        if failed.exists():
+            pytest.fail(failed.read_text(), pytrace=False)
+    return html

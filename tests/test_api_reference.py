@@ -3,13 +3,12 @@ public method of those classes, has a docstring and an entry on its module's pag
 members with a docstring, so a missing one silently drops a name from the reference)."""
 import ast
 import os
-import subprocess
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-HTML = Path(os.environ.get("HA3C_SITE_HTML", ROOT / "site" / "_build" / "html"))
+HTML = Path(os.environ.get("HA3C_SITE_HTML", ROOT / "site" / "_build" / "html"))       # as the built_site fixture
 PACKAGE = ROOT / "ha3c_teach"
 
 
@@ -51,9 +50,7 @@ def test_every_public_name_has_a_docstring():
     assert not missing, f"{len(missing)} public names without a docstring: {sorted(set(missing))[:20]}"
 
 
-def test_every_public_name_is_on_its_api_page():
-    if not (HTML / "index.html").exists():
-        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
+def test_every_public_name_is_on_its_api_page(built_site):
     missing = {}
     for mod, path in modules():
         page = HTML / "_generated" / "api" / f"{mod}.html"
@@ -68,19 +65,15 @@ def test_every_public_name_is_on_its_api_page():
         f"{m}: {', '.join(v[:6])}" for m, v in sorted(missing.items()))
 
 
-def test_notebook_pages_do_not_show_the_test_marker():
+def test_notebook_pages_do_not_show_the_test_marker(built_site):
     """`# NBVAL_CHECK_OUTPUT` is for the test suite, not for a reader: the site hides it in code cells."""
-    if not (HTML / "index.html").exists():
-        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
     pages = sorted((HTML / "notebooks").glob("*.html"))
     assert len(pages) >= 9
     shown = [p.name for p in pages if "NBVAL_CHECK_OUTPUT" in p.read_text()]
     assert not shown, f"the test marker shows on {shown}"
 
 
-def test_the_site_has_a_404_page_its_indexes_linked_and_says_where_to_start():
-    if not (HTML / "index.html").exists():
-        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
+def test_the_site_has_a_404_page_its_indexes_linked_and_says_where_to_start(built_site):
     assert 'href="index.html"' in (HTML / "404.html").read_text()
     api = (HTML / "_generated" / "api" / "index.html").read_text()
     assert "genindex.html" in api and "py-modindex.html" in api

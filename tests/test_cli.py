@@ -1,4 +1,5 @@
 import csv
+import functools
 import json
 import subprocess
 import sys
@@ -9,10 +10,26 @@ from ha3c_teach.model_io import load_model
 
 
 def run_cli(*args, check=True):
+    """`python -m ha3c_teach ARGS` in a process of its own: the real entry point."""
     p = subprocess.run([sys.executable, "-m", "ha3c_teach", *args], capture_output=True, text=True, timeout=600)
     if check and p.returncode != 0:
         raise AssertionError(p.stderr[-2000:])
     return p
+
+
+def main_here(capsys, *args, check=True):
+    """The same command through `lab.cli.main` in this process (no interpreter start-up): (exit code, stdout,
+    stderr), argparse's own exits included; a traceback escapes as the exception it is."""
+    from ha3c_teach.lab.cli import main
+    capsys.readouterr()
+    try:
+        code = main(list(args))
+    except SystemExit as e:
+        code = e.code
+    out, err = capsys.readouterr()
+    if check and code != 0:
+        raise AssertionError(err[-2000:])
+    return code, out, err
 
 
 def test_cli_smoke_run_on_mujoco(tmp_path):
@@ -58,11 +75,12 @@ def test_cli_refuses_to_overwrite_a_run(tmp_path):
     (["--device", "cuda:7" if __import__("torch").cuda.is_available() else "cuda"], "CUDA"),
     (["--device", "tpu"], "not a torch device"),
 ])
-def test_cli_bad_input_is_one_line(args, message, tmp_path):
-    p = run_cli("train", "--env", "InvertedPendulum-v4", "--steps", "10", "--out", str(tmp_path / "x"), *args, check=False)
-    assert p.returncode == 2
-    err = [line for line in p.stderr.splitlines() if line.startswith("error")]
-    assert len(err) == 1 and message in err[0] and "Traceback" not in p.stderr
+def test_cli_bad_input_is_one_line(args, message, tmp_path, capsys):
+    code, _, stderr = main_here(capsys, "train", "--env", "InvertedPendulum-v4", "--steps", "10", "--out",
+                                str(tmp_path / "x"), *args, check=False)
+    assert code == 2
+    err = [line for line in stderr.splitlines() if line.startswith("error")]
+    assert len(err) == 1 and message in err[0] and "Traceback" not in stderr
     assert not (tmp_path / "x" / "run.json").exists()
 
 
@@ -89,22 +107,23 @@ def test_load_model_rejects_foreign_files(tmp_path):
         load_model(bad)
 
 
-def test_resume_errors_are_one_line(tmp_path):
-    p = run_cli("train", "--resume", str(tmp_path / "nothing"), check=False)
-    assert p.returncode == 2 and "no resumable state" in p.stderr and "Traceback" not in p.stderr
+def test_resume_errors_are_one_line(tmp_path, capsys):
+    run = functools.partial(main_here, capsys, check=False)
+    code, _, err = run("train", "--resume", str(tmp_path / "nothing"))
+    assert code == 2 and "no resumable state" in err and "Traceback" not in err
     run_dir = tmp_path / "run"
-    run_cli("train", "--env", "InvertedPendulum-v4", "--steps", "300", "--small", "--start-steps", "100",
-            "--eval-freq", "300", "--eval-episodes", "1", "--hidden-dim", "32", "--zs-dim", "16",
-            "--out", str(run_dir), "--no-progress")
-    p = run_cli("train", "--resume", str(run_dir), "--env", "Hopper-v4", check=False)
-    assert p.returncode == 2 and "another configuration" in p.stderr and "--env Hopper-v4" in p.stderr
-    p = run_cli("train", "--resume", str(run_dir), "--batch-size", "128", check=False)
-    assert p.returncode == 2 and "--batch-size 128" in p.stderr
-    p = run_cli("train", "--env", "InvertedPendulum-v4", "--out", str(run_dir), check=False)
-    assert p.returncode == 2 and "--resume" in p.stderr
+    main_here(capsys, "train", "--env", "InvertedPendulum-v4", "--steps", "300", "--small", "--start-steps", "100",
+              "--eval-freq", "300", "--eval-episodes", "1", "--hidden-dim", "32", "--zs-dim", "16",
+              "--out", str(run_dir), "--no-progress", "--threads", "1")
+    code, _, err = run("train", "--resume", str(run_dir), "--env", "Hopper-v4")
+    assert code == 2 and "another configuration" in err and "--env Hopper-v4" in err
+    code, _, err = run("train", "--resume", str(run_dir), "--batch-size", "128")
+    assert code == 2 and "--batch-size 128" in err
+    code, _, err = run("train", "--env", "InvertedPendulum-v4", "--out", str(run_dir))
+    assert code == 2 and "--resume" in err
     (run_dir / "state.pt").write_bytes(b"garbage")
-    p = run_cli("train", "--resume", str(run_dir), check=False)
-    assert p.returncode == 2 and "truncated, corrupt" in p.stderr
+    code, _, err = run("train", "--resume", str(run_dir))
+    assert code == 2 and "truncated, corrupt" in err
 
 
 def test_non_finite_loss_stops_and_keeps_the_last_good_state(tmp_path):
@@ -130,17 +149,16 @@ def test_non_finite_loss_stops_and_keeps_the_last_good_state(tmp_path):
     assert not info["finished"] and info["stopped"].startswith("non-finite")
 
 
-def test_info_counts_parameters_of_each_network():
-    p = run_cli("info", "--algo", "ha3c", "--env", "Hopper-v4", "--json")
-    info = json.loads(p.stdout)["parameters"]
+def test_info_counts_parameters_of_each_network(capsys):
+    info = json.loads(main_here(capsys, "info", "--algo", "ha3c", "--env", "Hopper-v4", "--json")[1])["parameters"]
     # The CNN branch: Conv2d(1 -> 64, (3, 11)) and Linear(128, 8), counted by hand.
     assert info["f: history branch"] == (64 * 3 * 11 + 64) + (128 * 8 + 8)
-    no_aug = json.loads(run_cli("info", "--algo", "no_aug", "--env", "Hopper-v4", "--json").stdout)["parameters"]
+    no_aug = json.loads(main_here(capsys, "info", "--algo", "no_aug", "--env", "Hopper-v4", "--json")[1])["parameters"]
     # No-Aug's f lacks the branch and the 8 extra inputs of its mix layer (8 x 256 weights).
     assert info["f (state encoder)"] - no_aug["f (state encoder)"] == info["f: history branch"] + 8 * 256
-    assert "f (state encoder)" not in json.loads(run_cli("info", "--algo", "td3", "--json").stdout)["parameters"]
-    p = run_cli("info", "--algo", "ha3c_lstm", "--k", "1", check=False)
-    assert p.returncode == 2 and "k >= 2" in p.stderr
+    assert "f (state encoder)" not in json.loads(main_here(capsys, "info", "--algo", "td3", "--json")[1])["parameters"]
+    code, _, err = main_here(capsys, "info", "--algo", "ha3c_lstm", "--k", "1", check=False)
+    assert code == 2 and "k >= 2" in err
 
 
 def test_inputs_that_used_to_hang_or_pass_silently(tmp_path, capsys, monkeypatch):

@@ -1,6 +1,6 @@
 """The course website, read the way a person reads it: in a real (headless) browser.
 
-Builds site/_build/html with scripts/site.sh when it is missing, serves it on 127.0.0.1 and drives Debian's Chromium
+Builds site/_build/html with scripts/site.sh when it is missing (the built_site fixture), serves it on 127.0.0.1 and drives Debian's Chromium
 with Playwright (`playwright install` downloads its own browsers from outside the package registries; Debian's
 `apt-get install chromium` does not; `bash scripts/site.sh --browser` installs it).  Every request to another host
 is blocked and fails the test.  Screenshots of the landing page and of notebook 01 go to $HA3C_SITE_ARTIFACTS
@@ -12,7 +12,6 @@ import http.server
 import os
 import re
 import shutil
-import subprocess
 import threading
 import urllib.parse
 from pathlib import Path
@@ -38,9 +37,7 @@ def _chromium():
 
 
 @pytest.fixture(scope="module")
-def site():
-    if not (HTML / "index.html").exists():
-        subprocess.run(["bash", str(ROOT / "scripts" / "site.sh")], check=True, cwd=ROOT)
+def site(built_site):
     handler = functools.partial(_QuietHandler, directory=str(HTML))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
