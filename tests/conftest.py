@@ -26,7 +26,7 @@ def built_wheel(tmp_path_factory):
     given = os.environ.get("HA3C_WHEEL_DIR")
     scratch = Path(given) if given else tmp_path_factory.getbasetemp().parent / "built_wheel"
     scratch.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(scratch.parent / f".{scratch.name}.lock")):
+    with FileLock(str(scratch / ".lock")):
         try:
             return wheelcourse.prepare(scratch), scratch
         except RuntimeError as e:

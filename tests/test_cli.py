@@ -185,6 +185,6 @@ def test_inputs_that_used_to_hang_or_pass_silently(tmp_path, capsys, monkeypatch
     assert json.loads((tmp_path / "b" / "run.json").read_text())["bf16_hardware"] == "emulated"
     # report over a sweep where one run's run.json was cut off: the file named, the others reported
     (tmp_path / "t" / "run.json").write_text("{'cut")
-    assert main(["report", str(tmp_path)]) == 0
+    assert main(["report", str(tmp_path), "--no-figures"]) == 0
     out, err = capsys.readouterr()
     assert "Pendulum-v1" in out and str(tmp_path / "t") in err and "JSONDecodeError" in err
