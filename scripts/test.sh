@@ -4,7 +4,7 @@
 # pytest's exit code 5 ("no tests collected") fails this script like any other failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh docs                # docs: the website's extra, in the same install step
 . .venv/bin/activate
 export MPLBACKEND=Agg HA3C_FIGURES="${TMPDIR:-/tmp}/ha3c_test_figures"
 # The course website: its extra and Debian's Chromium installed here; tests/conftest.py builds it (a build warning

@@ -98,6 +98,17 @@ def test_stored_notebook_runs_the_skeleton_to_not_yet(stem):
             assert not any(o["output_type"] == "error" for o in cells[i + 1].get("outputs", []))
 
 
+def half_fixed_colleague_target(agent, reward, next_window, not_done, noise):
+    """Notebook 04's silent bug fixed in one of its two places: z^s from sigma^T, z^{sa} still from the live copy."""
+    with torch.no_grad():
+        s_next = next_window[:, -1]
+        zs = agent.fixed_encoder_target.zs(next_window)
+        a_next = (agent.actor_target(s_next, zs) + noise).clamp(-1, 1)
+        q = agent.critic_target(s_next, a_next, agent.fixed_encoder.zsa(zs, a_next), zs)
+        q = q.min(dim=1, keepdim=True).values.clamp(agent.q_min, agent.q_max)
+        return reward + not_done * agent.cfg.gamma * q
+
+
 # ------------------------------------------------------------------ unanswered skeletons
 def placeholder(*args, **kwargs):
     return ...
@@ -270,6 +281,8 @@ WRONG = {
          "different copy of the encoder"),
         (ex.check_td_target, (lambda a, r, nw, nd, n: student_target(a, r, nw, nd, n, checkpoint_actor=True),),
          "other networks than the ones you used"),
+        (ex.check_td_target, (ex.colleague_target,), "the colleague's function as given"),
+        (ex.check_td_target, (half_fixed_colleague_target,), "not eq. 3's target yet"),
     ],
     "huber_gradient": [
         (ex.check_huber_gradient, (lambda td, k: td, None), "squared loss"),

@@ -18,7 +18,7 @@ SHIPPED = ROOT / "data" / "sweeps" / "pendulum_partial"
 # An outcome of the kind the shipped runs give, and R^2 values of the notebook's kind, for checks that must not
 # depend on the data.
 OUTCOME = {"ha3c": False, "no_aug": True, "copy_aug": True}
-R2 = {"ha3c": 0.98, "ha3c_untrained": 0.98, "no_aug": -0.9, "theta_bound": -1.0}
+R2 = {"ha3c": 0.98, "ha3c_untrained": 0.98, "no_aug": -0.9, "theta_smooth": 0.0}
 
 
 def load_solution():
@@ -139,12 +139,12 @@ def test_the_notebook_batch_and_agent_are_used(capsys):
 
 # ------------------------------------------------------------------ exercise B: the prediction
 PREDICTIONS = [
-    ({"ha3c": "hurt", "no_aug": "hurt", "copy_aug": "hurt"}, "B", "disagree with your prediction for 1 of the 3",
+    ({"ha3c": "clearly hurt", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "B", "disagree with your prediction for 1 of the 3",
      "its CNN reads s_(t-5)"),
-    ({"ha3c": "not hurt", "no_aug": "hurt", "copy_aug": "not hurt"}, "B", "for 1 of the 3", "look at copy_aug"),
-    ({"ha3c": "not hurt", "no_aug": "hurt", "copy_aug": "hurt"}, "A", "now check the reason", "is theta_dot a function"),
-    ({"ha3c": "not hurt", "no_aug": "hurt", "copy_aug": "hurt"}, "C", "now check the reason", "copied k-1 times"),
-    ({"ha3c": "not hurt", "no_aug": "hurt", "copy_aug": "hurt"}, "D", "now check the reason", "same dynamics and reward"),
+    ({"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug": "no detectable change"}, "B", "for 1 of the 3", "look at copy_aug"),
+    ({"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "A", "now check the reason", "is theta_dot a function"),
+    ({"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "C", "now check the reason", "copied k-1 times"),
+    ({"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "D", "now check the reason", "same dynamics and reward"),
 ]
 
 
@@ -162,14 +162,14 @@ def test_prediction_follows_the_measured_outcome(capsys):
     other = {"ha3c": True, "no_aug": True, "copy_aug": True}
     sol = load_solution()
     assert verdict(capsys, ex.check_partial_prediction, sol.predicted, sol.reason, outcome=other)[0] is False
-    all_hurt = {"ha3c": "hurt", "no_aug": "hurt", "copy_aug": "hurt"}
+    all_hurt = {"ha3c": "clearly hurt", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}
     assert verdict(capsys, ex.check_partial_prediction, all_hurt, "B", outcome=other)[0] is True
 
 
 @pytest.mark.parametrize("predicted,reason,message", [
-    ({"ha3c": "yes", "no_aug": "hurt", "copy_aug": "hurt"}, "B", '"hurt" or "not hurt"'),
-    ({"ha3c": "hurt"}, "B", "one entry per agent"),
-    ({"ha3c": "not hurt", "no_aug": "hurt", "copy_aug": "hurt"}, "Z", "one letter"),
+    ({"ha3c": "yes", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "B", '"clearly hurt" or "no detectable change"'),
+    ({"ha3c": "clearly hurt"}, "B", "one entry per agent"),
+    ({"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug": "clearly hurt"}, "Z", "one letter"),
 ])
 def test_malformed_prediction_is_one_line(predicted, reason, message, capsys):
     ok, out = verdict(capsys, ex.check_partial_prediction, predicted, reason, outcome=OUTCOME)
@@ -190,7 +190,7 @@ def test_partial_outcome_reads_welch_intervals():
 
 
 # ------------------------------------------------------------------ exercise C: the probe
-SOLUTION_C = {"carried": "shown", "no_aug_bound": "shown", "learnt": "not shown", "used": "not shown"}
+SOLUTION_C = {"carried": "shown", "history_partial": "not shown", "learnt": "not shown", "used": "not shown"}
 
 
 @pytest.mark.parametrize("key", list(SOLUTION_C))
@@ -199,7 +199,7 @@ def test_wrong_probe_reading_gets_a_nudge_then_its_hint(key, capsys):
     ok, first = verdict(capsys, ex.check_probe_reading, answers, R2)
     assert ok is False and "1 of the 4 statements" in first, first
     ok, second = verdict(capsys, ex.check_probe_reading, answers, R2)
-    start = {"carried": "compare the read-out's R^2", "no_aug_bound": "no_aug's features are computed",
+    start = {"carried": "compare the read-out's R^2", "history_partial": "a linear probe finds what",
              "learnt": "compare the trained agent's", "used": "a read-out says what"}[key]
     assert ok is False and second.startswith("Not yet: " + start), second
 
@@ -219,7 +219,7 @@ def test_hints_never_print_the_answer(capsys):
     for predicted, reason, *_ in PREDICTIONS:
         for _ in range(2):
             out = verdict(capsys, ex.check_partial_prediction, predicted, reason, outcome=OUTCOME)[1]
-            assert not re.search(r"reason is B\b|answer is|\bhurt\b", out), out
+            assert not re.search(r"reason is B\b|answer is|\bhurt\b|detectable", out), out
     for key in SOLUTION_C:
         answers = dict(SOLUTION_C, **{key: "not shown" if SOLUTION_C[key] == "shown" else "shown"})
         for _ in range(2):

@@ -136,3 +136,12 @@ def warmup_rows(env_id: str, seed: int, start_steps: int) -> tuple[int, np.ndarr
                 return len(states), np.asarray(states, dtype=np.float32)
             obs, _ = env.reset()
             states.append(obs)
+
+
+def warm_up() -> None:
+    """Compile UMAP's numba kernels once, on a few random points (umap-learn and pynndescent cache most of them
+    on disk, beside their sources): a first `joint_umap` then spends seconds, not a minute or two, compiling.
+    scripts/setup.sh runs it in the background while the extras install."""
+    rng = np.random.default_rng(0)
+    joint_umap({"a": {"states": rng.normal(size=(150, 5))}, "b": {"states": rng.normal(size=(100, 5))}},
+               n_neighbors=10)

@@ -4,11 +4,11 @@ import torch
 from ha3c_teach.course.exercises import nb04 as exercises
 
 
-# Exercise A.  Eq. 3's target.  The target critic was trained on the inputs of the previous period, so everything in
-# the target reads the copy of the encoder from before that period, sigma^T (agent.fixed_encoder_target), and the
-# target networks (actor_target, critic_target), never the ones being trained.  a' is the target actor's action plus
-# the smoothing noise, kept inside the action space [-1, 1]; of the two heads the smaller value is kept (clipped double
-# Q-learning); that value is clipped to [Q_min, Q_max], then discounted and masked by not_done.
+# Exercise A.  The colleague's target reads agent.fixed_encoder, the copy the actor and critic read now.  The target
+# critic was trained on the inputs of the previous period, so everything in the target reads the copy of the encoder
+# from before that period, sigma^T (agent.fixed_encoder_target): both zs and zsa.  The rest is eq. 3 already: the
+# target networks, a' clamped to [-1, 1], the smaller head, clipped to [Q_min, Q_max], discounted and masked.  A test
+# against a freshly built agent would not have caught it: there the two copies are still equal.
 def my_target(agent, reward, next_window, not_done, noise):
     with torch.no_grad():
         s_next = next_window[:, -1]                                        # s_{t+1}: the window's last state (B, d)

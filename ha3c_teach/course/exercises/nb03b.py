@@ -166,9 +166,13 @@ REASONS = {
 ANSWER_B = "B"
 
 
+HURT, NO_CHANGE = "clearly hurt", "no detectable change"
+
+
 def partial_outcome(runs) -> dict:
-    """{preset: True if hiding the velocity hurts it}: the Welch 95% interval of its mean final return on
-    Pendulum-v1 minus on Pendulum-v1-P (the same preset, the shipped runs or `runs`) lies above 0."""
+    """{preset: True if hiding the velocity clearly hurts it}: the Welch 95% interval of its mean final return on
+    Pendulum-v1 minus on Pendulum-v1-P (the same preset, the shipped runs or `runs`) lies above 0.  False says
+    only that no change was detected: an interval that holds 0 does not show that there is none."""
     import numpy as np
     from ...lab import report
     groups = report.collect(runs)
@@ -189,20 +193,21 @@ def _shipped_runs():
 
 
 def check_partial_prediction(predicted, reason, outcome=None) -> bool:
-    """Notebook 03b, exercise B: predicted = {preset: "hurt" or "not hurt"} for ha3c, no_aug and copy_aug
-    (does hiding the velocity lower its final return?), reason = the letter of REASONS that explains it.
+    """Notebook 03b, exercise B: predicted = {preset: "clearly hurt" or "no detectable change"} for ha3c, no_aug
+    and copy_aug (does hiding the velocity lower its final return, beyond what 5 seeds leave open?), reason = the
+    letter of REASONS that explains it.
     Verified against the measured outcome (`partial_outcome` of the shipped runs, or `outcome`)."""
     if unanswered(predicted) or unanswered(reason):
         return not_yet(NOT_ANSWERED)
     if not isinstance(predicted, dict) or set(predicted) != set(PRESETS_B):
         return not_yet(f"predicted is a dict with one entry per agent: {', '.join(PRESETS_B)}")
     words = {k: str(v).strip().lower() for k, v in predicted.items()}
-    if any(w not in ("hurt", "not hurt") for w in words.values()):
-        return not_yet('each prediction is "hurt" or "not hurt"')
+    if any(w not in (HURT, NO_CHANGE) for w in words.values()):
+        return not_yet(f'each prediction is "{HURT}" or "{NO_CHANGE}"')
     if unanswered(words.get(next(iter(words)))) or any(w == "?" for w in words.values()):
         return not_yet(NOT_ANSWERED)
     outcome = partial_outcome(_shipped_runs()) if outcome is None else outcome
-    wrong = [p for p in PRESETS_B if (words[p] == "hurt") != outcome[p]]
+    wrong = [p for p in PRESETS_B if (words[p] == HURT) != outcome[p]]
     letter = str(reason).strip().upper()[:1]
     if letter not in REASONS:
         return not_yet(f"reason is one letter: {', '.join(REASONS)}")
@@ -227,7 +232,7 @@ def check_partial_prediction(predicted, reason, outcome=None) -> bool:
 # ------------------------------------------------------------------ exercise C: reading the probe
 PROBE_STATEMENTS = {
     "carried": "HA3C's state features z^s carry the hidden velocity: a linear read-out finds it on held-out episodes",
-    "no_aug_bound": "no training of no_aug could give a read-out much above the best function of theta alone",
+    "history_partial": "HA3C's N = 8 history numbers hold only part of the hidden velocity",
     "learnt": "training taught HA3C's history branch to compute the velocity",
     "used": "HA3C's actor uses the velocity it reads from these features",
 }
@@ -235,10 +240,10 @@ LEARNT_MARGIN = 0.1
 
 
 def probe_truths(r2: dict) -> dict:
-    """What the probe shows, from its measured R^2: r2 has "ha3c" (trained HA3C's z^s), "ha3c_untrained"
-    (the same agent before training) and "theta_bound" (the best read-out from theta alone)."""
+    """What the probe shows, from its measured R^2: r2 has "ha3c" (trained HA3C's z^s) and "ha3c_untrained"
+    (the same agent before training)."""
     return {"carried": "shown" if r2["ha3c"] > 0.5 else "not shown",
-            "no_aug_bound": "shown",                          # no_aug's features are a function of s_t only
+            "history_partial": "not shown",                   # a linear read-out bounds what is there from below
             "learnt": "shown" if r2["ha3c"] - r2["ha3c_untrained"] > LEARNT_MARGIN else "not shown",
             "used": "not shown"}                              # a read-out says what is there, not what is used
 
@@ -260,8 +265,8 @@ def check_probe_reading(answers, r2) -> bool:
     if not wrong:
         return correct("all four")
     hints = {"carried": "compare the read-out's R^2 from HA3C's z^s with 0 (no better than the mean) and 1 (exact)",
-             "no_aug_bound": "no_aug's features are computed from s_t = (cos theta, sin theta) alone: can any function "
-                             "of theta do better than the best function of theta?",
+             "history_partial": "a linear probe finds what a linear read-out can decode; the raw window determines "
+                                "theta_dot through (theta_t - theta_(t-1)) / dt, yet what R^2 does its linear read-out get?",
              "learnt": "compare the trained agent's R^2 with the untrained agent's: what would training have added?",
              "used": "a read-out says what the features hold; would the actor's actions change if that direction "
                      "were removed? The probe did not test that"}

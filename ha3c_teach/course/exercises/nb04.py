@@ -6,7 +6,7 @@ import math
 from .common import _call, _names, _Raised, correct, graded, not_yet, unanswered, NOT_ANSWERED
 
 
-# ------------------------------------------------------------------ exercise A: eq. 3's target
+# ------------------------------------------------------------------ exercise A: the silent bug in eq. 3's target
 def _agents(agent=None):
     """The notebook's trained agent (when given) and a small fresh one whose every copy differs from
     every other (the three encoder copies and the checkpoint encoder; the actor, its target and its
@@ -108,12 +108,58 @@ TD_MISTAKES = {   # mistake: (the variant's keywords, first nudge, more specific
 }
 
 
+def colleague_target(agent, reward, next_window, not_done, noise):
+    """Exercise A's starting point: eq. 3's target as a colleague wrote it.  It runs, has the right shape,
+    and an agent trained with it still learns; one thing in it is not eq. 3."""
+    import torch
+    with torch.no_grad():
+        s_next = next_window[:, -1]                                   # (B, d): the last state of each next window
+        zs = agent.fixed_encoder.zs(next_window)                      # (B, zs_dim)
+        a_next = (agent.actor_target(s_next, zs) + noise).clamp(-1, 1)    # (B, A)
+        q = agent.critic_target(s_next, a_next, agent.fixed_encoder.zsa(zs, a_next), zs)   # (B, 2)
+        q = q.min(dim=1, keepdim=True).values.clamp(agent.q_min, agent.q_max)
+        return reward + not_done * agent.cfg.gamma * q
+
+
+def _body(fn):
+    """fn's statements as a comparable dump, without its docstring and imports (None if its source is not at hand)."""
+    import ast
+    import inspect
+    import textwrap
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    except (OSError, TypeError, SyntaxError):
+        return None
+    defs = [n for n in tree.body if isinstance(n, ast.FunctionDef)]
+    if not defs:
+        return None
+
+    def keep(node):
+        return not isinstance(node, (ast.Import, ast.ImportFrom)) and not (
+            isinstance(node, ast.Expr) and isinstance(getattr(node, "value", None), ast.Constant))
+    body = [n for n in defs[0].body if keep(n)]
+    for n in body:                                                   # `with torch.no_grad():` keeps its contents
+        if isinstance(n, ast.With):
+            n.body = [m for m in n.body if keep(m)]
+    return [ast.dump(n, annotate_fields=False) for n in body]
+
+
+def _unchanged(fn) -> bool:
+    """fn is the colleague's function as given, wherever it was copied to (the same statements)."""
+    mine = _body(fn)
+    return mine is not None and mine == _body(colleague_target)
+
+
 def check_td_target(fn, agent=None) -> bool:
     """Notebook 04, exercise A: fn(agent, reward (B, 1), next_window (B, k, d), not_done (B, 1),
-    noise (B, A)) = eq. 3's target y (B, 1), with value clipping; compared with the agent's own
+    noise (B, A)) = eq. 3's target y (B, 1), with value clipping -- colleague_target with its bug
+    fixed (the colleague's function unchanged is refused); compared with the agent's own
     `clipped_target` on the notebook's agent (when given) and on a fresh agent whose encoder copies,
     actors and critics differ, on random batches.  Calling the agent's own target is refused."""
     import torch
+    if _unchanged(fn):
+        return not_yet("this is the colleague's function as given: find the line that is not eq. 3, fix it, "
+                       "then check")
     if _names(fn) & {"td_target", "clipped_target"}:
         return not_yet("write the target from the networks, without calling the agent's own td_target or "
                        "clipped_target")
