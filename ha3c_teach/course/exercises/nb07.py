@@ -6,7 +6,7 @@ import math
 from .common import _call, _loops, _names, _Raised, correct, graded, not_yet, unanswered, NOT_ANSWERED
 
 
-# Exercise 1: three transitions from the suites' episode ends, and the target critic's (clipped) min_i Q^T_i(s', a').
+# Exercise A: three transitions from the suites' episode ends, and the target critic's (clipped) min_i Q^T_i(s', a').
 EPISODE_ENDS = {
     "BipedalWalkerHardcore fall": dict(reward=-100.0, terminated=True, truncated=False),
     "walker-run step 1000": dict(reward=0.8, terminated=False, truncated=True),
@@ -32,7 +32,7 @@ def episode_end_targets(gamma: float) -> dict:
 
 
 def check_episode_end_targets(answer: dict, gamma: float = 0.99) -> bool:
-    """Notebook 07, exercise 1: {transition: y} for the transitions of EPISODE_ENDS, with discount
+    """Notebook 07, exercise A: {transition: y} for the transitions of EPISODE_ENDS, with discount
     gamma and min_i Q^T_i(s', a') = Q_NEXT (already clipped)."""
     if unanswered(answer):
         return not_yet(NOT_ANSWERED)
@@ -67,7 +67,7 @@ def check_episode_end_targets(answer: dict, gamma: float = 0.99) -> bool:
 
 
 def check_running_hours(fn) -> bool:
-    """Notebook 07, exercise 2: fn(t_update, t_act, t_eval, t_env, start_steps, eval_freq,
+    """Notebook 07, exercise B: fn(t_update, t_act, t_eval, t_env, start_steps, eval_freq,
     eval_episodes, T) -> hours of 1M steps, compared with running_time.hours on made-up parts.
     Calling running_time.hours itself is refused."""
     from ...lab.running_time import hours
@@ -106,7 +106,7 @@ def check_running_hours(fn) -> bool:
 
 
 def check_stacked_linear(fn) -> bool:
-    """Notebook 07, exercise 3: fn(x (S, B, i), weight (S, o, i), bias (S, o)) -> (S, B, o), seed s
+    """Notebook 07, exercise C: fn(x (S, B, i), weight (S, o, i), bias (S, o)) -> (S, B, o), seed s
     computing F.linear(x[s], weight[s], bias[s]); compared with that loop."""
     import torch
     import torch.nn.functional as F
