@@ -77,7 +77,7 @@ def test_stacked_updates_equal_each_seeds_own_updates(float64, preset):
 
 
 def _trainers(seeds, steps=1300, preset="ha3c"):
-    cfg = make_config(preset, env_id="InvertedPendulum-v4", small=True, eval_freq=650, hidden_dim=64)
+    cfg = make_config(preset, env_id="InvertedPendulum-v4", small=True, eval_freq=650, hidden_dim=64, eval_episodes=2)
     return [Trainer("InvertedPendulum-v4", cfg, steps=steps, seed=s, progress=False) for s in seeds]
 
 
@@ -147,7 +147,7 @@ def test_cli_seeds_write_one_folder_per_seed_and_resume(tmp_path, capsys):
 def test_a_stop_in_a_burst_resumes_in_lock_step(tmp_path):
     """A stop while seeds owe a burst saves every seed where it is (no extra update for
     some), so the resumed run stacks again; the saves are taken together."""
-    cfg = make_config("ha3c", env_id="InvertedPendulum-v4", small=True, hidden_dim=32)
+    cfg = make_config("ha3c", env_id="InvertedPendulum-v4", small=True, hidden_dim=32, eval_episodes=1)
     make = lambda s: Trainer("InvertedPendulum-v4", cfg, steps=1400, seed=s, progress=False,  # noqa: E731
                              out=tmp_path / f"seed{s}", save_states=0)
     trainers = [make(0), make(1)]
