@@ -12,6 +12,12 @@ def one_torch_thread():
     torch.set_num_threads(before)
 
 
+def _run_dir(tmp_path_factory):
+    """The folder of this test run, shared by its xdist workers (each worker's base folder is popen-gwN inside it)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if base.name.startswith("popen-gw") else base
+
+
 @pytest.fixture(scope="session")
 def built_wheel(tmp_path_factory):
     """(the wheel built from this checkout, the scratch folder of tests/wheelcourse.py: site/ holds it
@@ -24,7 +30,7 @@ def built_wheel(tmp_path_factory):
     from filelock import FileLock
     import wheelcourse
     given = os.environ.get("HA3C_WHEEL_DIR")
-    scratch = Path(given) if given else tmp_path_factory.getbasetemp().parent / "built_wheel"
+    scratch = Path(given) if given else _run_dir(tmp_path_factory) / "built_wheel"
     scratch.mkdir(parents=True, exist_ok=True)
     with FileLock(str(scratch / ".lock")):
         try:
@@ -45,7 +51,7 @@ def built_site(tmp_path_factory):
     from filelock import FileLock
     root = Path(__file__).resolve().parent.parent
     html = Path(os.environ.get("HA3C_SITE_HTML", root / "site" / "_build" / "html"))
-    shared = tmp_path_factory.getbasetemp().parent
+    shared = _run_dir(tmp_path_factory)
     with FileLock(str(shared / ".built_site.lock")):
         failed = shared / "built_site_failed"
         if not failed.exists() and not (html / "index.html").exists():
