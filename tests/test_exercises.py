@@ -14,6 +14,7 @@ import importlib
 import types
 
 from ha3c_teach.config import Config             # the wrappers of the package in WRONG
+from ha3c_teach.history import gather_windows
 from ha3c_teach.nets import CNNHistory, StateEncoder
 
 NB_MODULES = {p.stem[2:]: importlib.import_module(f"ha3c_teach.course.exercises.{p.stem}")
@@ -122,13 +123,14 @@ SKELETONS = [
     (ex.check_two_step_window, (..., ...)), (ex.check_start_error, (placeholder,)),
     (ex.check_prompt_statement, ("?",)),
     (ex.check_mixed_windows, (placeholder,)), (ex.check_encoder_params, (placeholder,)),
-    (ex.check_copy_aug_statement, ("?",)),
+    (ex.check_window_fix, (placeholder,)),
     (ex.check_td_target, (placeholder,)), (ex.check_huber_gradient, (placeholder, {s: ... for s in ex.STATEMENTS})),
-    (ex.check_bootstrap_ci, (placeholder,)), (ex.check_welch_ci, (placeholder,)), (ex.check_joint_map, ("?",)),
+    (ex.check_bootstrap_ci, (placeholder,)), (ex.check_seeds_needed, (placeholder,)),
+    (ex.check_neighbours_kept, (placeholder, "?")), (ex.check_neighbours_kept, (placeholder, "umap")),
     (ex.check_lstm_branch_params, (placeholder,)),
     (ex.check_entropy_direction, ({"case 1": "?", "case 2": "?", ex.PREDICTION: ...},)),
     (ex.check_episode_end_targets, ({k: ... for k in ex.EPISODE_ENDS},)),
-    (ex.check_running_hours, (placeholder,)),
+    (ex.check_steps_within, (placeholder,)),
     (ex.check_stacked_linear, (placeholder,)),
 ]
 
@@ -178,14 +180,71 @@ def ex_lap_huber(td, k):
     return lap_huber(td, k)
 
 
+def ex_gather_windows(states, ep_pos, idx, k):
+    from ha3c_teach.history import gather_windows
+    return gather_windows(states, ep_pos, idx, k)
+
+
 def ex_difference_ci(a, b):
     from ha3c_teach.lab.plots import difference_ci
     return difference_ci(a, b)
 
 
-def ex_hours(*a):
-    from ha3c_teach.lab import running_time
-    return running_time.hours(*a)
+def fixed_windows(states, ep_pos, idx, k, extra=1, at_start=None):
+    """Notebook 03's exercise C: the colleague's loop, fixed (extra=1); extra=0 is the colleague's count, and
+    at_start a count used only at an episode's first state (a half fix)."""
+    out = torch.zeros(len(idx), k, states.shape[1], dtype=states.dtype)
+    for b, t in enumerate(idx.tolist()):
+        n = min(int(ep_pos[t]) + extra, k)
+        if at_start is not None and int(ep_pos[t]) == 0:
+            n = at_start
+        if n > 0:
+            out[b, k - n:] = states[t - n + 1: t + 1]
+    return out
+
+
+def seeds_loop(a, b, quantile="welch", ddof=1, total=False, off=0, equal_none=True):
+    """Notebook 05's exercise B written as a student would, right by default, with one usual mistake when asked."""
+    from scipy import stats
+    d, va, vb = abs(a.mean() - b.mean()), a.var(ddof=ddof), b.var(ddof=ddof)
+    for n in range(2, 10_001):
+        sa, sb = va / n, vb / n
+        dof = {"welch": (sa + sb) ** 2 / (sa ** 2 / (n - 1) + sb ** 2 / (n - 1)) if sa + sb > 0 else 1e9,
+               "pooled": 2 * n - 2, "n-1": n - 1}.get(quantile)
+        q = 1.959964 if quantile == "normal" else stats.t.ppf(0.975, dof)
+        if d > q * np.sqrt(sa + sb):
+            return (2 * n if total else n) + off
+    return None if equal_none else 10_000
+
+
+def knn_kept(X, Y, k=15, with_self=False, scale=1.0):
+    """Notebook 05's exercise C by brute force: right by default; with_self counts each point as its own neighbour."""
+    def near(Z):
+        order = np.argsort(((Z[:, None] - Z[None]) ** 2).sum(-1), 1)
+        return order[:, :k + 1] if with_self else order[:, 1:k + 1]
+    return scale * float(np.mean([len(set(u) & set(v)) / (k + with_self) for u, v in zip(near(X), near(Y))]))
+
+
+def steps_loop(budget, tu, ta, te, tv, s0, ef, ee, T, evals=True, warmup=True, acting=True):
+    """Notebook 07's exercise B by bisection, right by default, with one part of the sum left out when asked."""
+    def cost(S):
+        updates = max(S - (s0 if warmup else 0), 0)
+        ev = (S // ef + 1) * ee * T * (tv + te) if evals else 0
+        return (updates * tu + S * ((tv + ta) if acting else 0) + ev) / 3600
+    lo, hi = 0, 1
+    while cost(hi) <= budget:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if cost(mid) <= budget else (lo, mid)
+    return lo
+
+
+def spread_plane():
+    """3-D points spread along their first two axes: PCA keeps their neighbourhoods, a random map does not."""
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(300, 3)) * np.array([5.0, 3.0, 0.1])
+    return X, rng.normal(size=(300, 2))
 
 
 WRONG = {
@@ -256,11 +315,13 @@ WRONG = {
             d, Config(history="cnn", k=k, N=N, conv_channels=C, hidden_dim=H, zs_dim=Z)).parameters()),),
          "calls StateEncoder"),
     ],
-    "copy_aug": [
-        (ex.check_copy_aug_statement, ("a",), "which rows"),
-        (ex.check_copy_aug_statement, ("c",), "equal rows"),
-        (ex.check_copy_aug_statement, ("(d)",), "the same CNN"),
-        (ex.check_copy_aug_statement, ("z",), "one letter"),
+    "window_fix": [
+        (ex.check_window_fix, (ex.colleague_windows,), "still the colleague's function"),
+        (ex.check_window_fix, (lambda s, e, i, k: fixed_windows(s, e, i, k, extra=0, at_start=1),),
+         "all near an episode's start"),
+        (ex.check_window_fix, (lambda s, e, i, k: fixed_windows(s, e, i, k).roll(1, 1),), "far from any episode"),
+        (ex.check_window_fix, (lambda s, e, i, k: fixed_windows(s, e, i, k)[:, -1],), "(B, k, d) tensor"),
+        (ex.check_window_fix, (lambda s, e, i, k: gather_windows(s, e, i, k),), "without calling"),
     ],
     # ---- notebooks 04-07
     "td_target": [
@@ -309,20 +370,28 @@ WRONG = {
         (ex.check_bootstrap_ci, (lambda r, t, n_boot=2000, seed=0: tuple((r > t).mean() + np.array([-1, 1]) * 1.96 *
                                  (r > t).std(ddof=1) / np.sqrt(len(r))),), "normal approximation"),
     ],
-    "welch": [
-        (ex.check_welch_ci, (lambda a, b: (a.mean() - b.mean(), *(a.mean() - b.mean() + np.array([-1, 1]) * 1.959964 *
-                             np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b)))),), "normal quantile"),
-        (ex.check_welch_ci, (lambda a, b: (b.mean() - a.mean(), 0.0, 1.0),), "which mean comes first"),
-        (ex.check_welch_ci, (lambda a, b: (a.mean() - b.mean(), *(a.mean() - b.mean() + np.array([-1, 1]) *
-                             ex_t(len(a) + len(b) - 2) * np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b)))),),
-         "pooled t-test"),
-        (ex.check_welch_ci, (lambda a, b: ex_difference_ci(a, b),), "without plots.difference_ci"),
+    "seeds_needed": [
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, quantile="normal"),), "normal quantile"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, quantile="pooled"),), "pooled test's"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, quantile="n-1"),), "one sample"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, ddof=0),), "estimate each variance"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, total=True),), "one policy"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, off=-1),), "off by one"),
+        (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, equal_none=False),), "equal means"),
+        (ex.check_seeds_needed, (lambda a, b: None,), "None for every case"),
+        (ex.check_seeds_needed, (lambda a, b: "many",), "whole number"),
+        (ex.check_seeds_needed, (lambda a, b: ex.seeds_needed_truth(a, b),), "without"),
+        (ex.check_seeds_needed, (lambda a, b: ex_difference_ci(a, b),), "without"),
     ],
-    "joint_map": [
-        (ex.check_joint_map, ("B",), "seed fixes the random start"),
-        (ex.check_joint_map, ("c",), "what UMAP keeps"),
-        (ex.check_joint_map, ("D",), "same place in two separate maps"),
-        (ex.check_joint_map, ("Z",), "one letter"),
+    "neighbours_kept": [
+        (ex.check_neighbours_kept, (lambda X, Y, k=15: knn_kept(X, Y, k, with_self=True), "umap"), "own neighbour"),
+        (ex.check_neighbours_kept, (lambda X, Y, k=15: knn_kept(X, Y, k, scale=k), "umap"), "between 0 and 1"),
+        (ex.check_neighbours_kept, (lambda X, Y, k=15: 0.5, "umap"), "a tiny case by hand"),
+        (ex.check_neighbours_kept, (lambda X, Y, k=15: "most", "umap"), "one number"),
+        (ex.check_neighbours_kept, (knn_kept, "maybe"), '"umap" or "pca"'),
+        # right function, wrong prediction: on these points PCA keeps more than the map it is given
+        (ex.check_neighbours_kept, (knn_kept, "umap", *spread_plane()), "disagrees with your prediction"),
+        (ex.check_neighbours_kept, (lambda X, Y, k=15: ex.neighbours_kept_truth(X, Y, k), "umap"), "without"),
     ],
     "lstm": [
         (ex.check_lstm_branch_params, (lambda d, H=64, N=8: 4 * H * (d + H) + 4 * H + H * N + N,), "biases again"),
@@ -348,21 +417,12 @@ WRONG = {
          "still to fill in: walker-run step 500"),
         (ex.check_episode_end_targets, ([-100.0, 12.68],), "dict"),
     ],
-    "hours": [
-        # no evaluation
-        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: ((1e6 - s0) * tu + 1e6 * (tv + ta)) / 3600,),
-         "misses part of the evaluations"),
-        # seconds, not hours
-        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 - s0) * tu + 1e6 * (tv + ta)
-                                  + (1e6 // ef + 1) * ee * T * (tv + te),), "units"),
-        # an update at every step, the warm-up included
-        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: (1e6 * tu + 1e6 * (tv + ta)
-                                  + (1e6 // ef + 1) * ee * T * (tv + te)) / 3600,), "updates are not counted right"),
-        # the evaluations' acting counted, their env steps forgotten
-        (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: ((1e6 - s0) * tu + 1e6 * (tv + ta)
-                                  + (1e6 // ef + 1) * ee * T * te) / 3600,), "only the environment costs time"),
-        (ex.check_running_hours, (lambda *a: "soon",), "a number of hours"),
-        (ex.check_running_hours, (lambda *a: ex_hours(*a),), "without calling"),
+    "steps_within": [
+        (ex.check_steps_within, (lambda *a: steps_loop(*a, evals=False),), "leaves out"),
+        (ex.check_steps_within, (lambda *a: steps_loop(*a, warmup=False),), "random start steps are over"),
+        (ex.check_steps_within, (lambda *a: steps_loop(*a, acting=False),), "evaluation actions are free"),
+        (ex.check_steps_within, (lambda *a: 1e6,), "by hand"),
+        (ex.check_steps_within, (lambda *a: "far",), "a number of steps"),
     ],
     "stacked_linear": [
         (ex.check_stacked_linear, (lambda x, w, b: torch.bmm(x, w.transpose(1, 2)),), "one ingredient"),
@@ -420,7 +480,7 @@ ANSWERS_00_03 = {
     "check_start_error": [r"[-−]\s*beta_0\s*\^\s*2", r"[-−]\s*beta_0\s*\*\*\s*2", r"[-−]\s*β"],
     "check_prompt_statement": [r"\bb\b"],
     "check_mixed_windows": [r"(ep_pos|\bp)\s*(\[i\])?\s*<\s*k\s*-\s*1", r"<\s*k\s*-\s*1\)?\s*\.sum"],
-    "check_copy_aug_statement": [r"\bb\b"],
+    "check_window_fix": [r"\+\s*1\s*,\s*k", r"ep_pos\[t\]\)?\s*\+\s*1", r"\bp\s*\+\s*1"],
     "check_encoder_params": [r"\(H\s*\+\s*N\)\s*[·*]?\s*H", r"d\s*[·*]?\s*H\s*\+\s*H", r"H\s*[·*]?\s*Z\s*\+\s*Z"],
 }
 CASES_00_03 = [c for c in CASES if c[2].__name__ in ANSWERS_00_03]
@@ -458,7 +518,8 @@ GRADED_00_03 = [
     (ex.check_mixed_windows, (lambda pos, k: int((pos[k - 1:] < k).sum()),)),
     (ex.check_mixed_windows, (lambda pos, k: len(pos) // 2,)),
     (ex.check_encoder_params, (lambda d, k, N, C=64, H=256, Z=256: k * d * C,)),
-    (ex.check_copy_aug_statement, ("a",)), (ex.check_copy_aug_statement, ("d",)),
+    (ex.check_window_fix, (ex.colleague_windows,)),
+    (ex.check_window_fix, (lambda s, e, i, k: fixed_windows(s, e, i, k, extra=0, at_start=1),)),
 ]
 
 
@@ -488,13 +549,13 @@ ANSWERS_04_07 = {
     "check_huber_gradient": [r"torch\.where", r"clamp\(", r"min\(\s*\|?delta", r"\b(True|False)\b",
                              r"derivative is (the threshold|\|?delta)"],
     "check_bootstrap_ci": [r"percentile\(", r"\b2\.5\b", r"\b97\.5\b", r"integers\("],
-    "check_welch_ci": [r"ddof\s*=\s*1", r"t\.ppf", r"\*\*\s*2\s*/", r"n_?a\s*-\s*1", r"va\s*\+\s*vb"],
-    "check_joint_map": [r"(?<!')\bA\b(?!')"],
+    "check_seeds_needed": [r"ddof\s*=\s*1", r"t\.ppf", r"\*\*\s*2\s*/", r"range\(\s*2", r"\b7 seeds"],
+    "check_neighbours_kept": [r"n_neighbors\s*=\s*k\s*\+\s*1", r"\[:,\s*1:", r"len\(set"],
     "check_lstm_branch_params": [r"20,?232", r"4\s*[·*]?\s*\(?\s*H", r"8\s*[·*]?\s*H", r"named_parameters"],
     "check_entropy_direction": [r"1\.3[45]", r"e\^?\s*0\.3|exp\(\s*0\.3", r"\b0\.3\b", r"3e-4|0\.0003",
                                 r"case \d: (up|down)"],
     "check_episode_end_targets": [r"12\.(68|18|48)|11\.88", r"1\s*-\s*terminated", r"-100\.0"],
-    "check_running_hours": [r"3600", r"eval_freq\s*\+\s*1", r"//\s*eval_freq", r"steps\s*-\s*start_steps"],
+    "check_steps_within": [r"3600", r"//\s*eval_freq", r"S\s*-\s*start_steps", r"\(lo\s*\+\s*hi\)"],
     "check_stacked_linear": [r"baddbmm", r"einsum", r"transpose\(", r"\.T\b", r"unsqueeze", r"\[:,\s*None"],
 }
 CASES_04_07 = [c for c in CASES if c[2].__name__ in ANSWERS_04_07]
@@ -520,14 +581,14 @@ GRADED_04_07 = [
     (ex.check_huber_gradient, (lambda td, k: td, None)),
     (ex.check_huber_gradient, (huber_grad, {s: True for s in ex.STATEMENTS})),
     (ex.check_bootstrap_ci, (lambda r, t, n_boot=2000, seed=0: ((r > t).mean(),) * 2,)),
-    (ex.check_welch_ci, (lambda a, b: (a.mean() - b.mean(), *(a.mean() - b.mean() + np.array([-1, 1]) *
-                         ex_t(len(a) + len(b) - 2) * np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b)))),)),
-    (ex.check_joint_map, ("B",)), (ex.check_joint_map, ("C",)),
+    (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, quantile="normal"),)),
+    (ex.check_seeds_needed, (lambda a, b: seeds_loop(a, b, off=-1),)),
+    (ex.check_neighbours_kept, (lambda X, Y, k=15: knn_kept(X, Y, k, with_self=True), "umap")),
     (ex.check_lstm_branch_params, (lambda d, H=64, N=8: 4 * H * (d + H) + 4 * H + H * N + N,)),
     (ex.check_entropy_direction, ({"case 1": "up", "case 2": "up", ex.PREDICTION: 1.0},)),
     (ex.check_entropy_direction, ({"case 1": "down", "case 2": "up", ex.PREDICTION: 1.3},)),
     (ex.check_episode_end_targets, ({k: v["reward"] for k, v in ex.EPISODE_ENDS.items()},)),
-    (ex.check_running_hours, (lambda tu, ta, te, tv, s0, ef, ee, T: ((1e6 - s0) * tu + 1e6 * (tv + ta)) / 3600,)),
+    (ex.check_steps_within, (lambda *a: steps_loop(*a, evals=False),)),
     (ex.check_stacked_linear, (lambda x, w, b: torch.bmm(x, w.transpose(1, 2)),)),
 ]
 
@@ -544,7 +605,7 @@ def test_second_try_at_the_same_mistake_of_notebooks_04_to_07_is_more_specific(c
 def test_a_function_that_calls_the_package_answer_is_refused(capsys):
     # The function exercises cannot be passed by wrapping the package's own function.
     for checker, fn in ((ex.check_td_target, lambda a, r, nw, nd, n: a.clipped_target(r, nw, nd, n, a.q_min, a.q_max)),
-                        (ex.check_running_hours, ex_hours), (ex.check_welch_ci, ex_difference_ci)):
+                        (ex.check_seeds_needed, ex_difference_ci), (ex.check_window_fix, ex_gather_windows)):
         ok, out = verdict(capsys, checker, fn)
         assert ok is False and "without" in out, out
 

@@ -7,6 +7,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -18,7 +19,6 @@ SHIPPED = ROOT / "data" / "sweeps" / "pendulum_partial"
 # An outcome of the kind the shipped runs give, and R^2 values of the notebook's kind, for checks that must not
 # depend on the data.
 OUTCOME = {"ha3c": False, "no_aug": True, "copy_aug": True}
-R2 = {"ha3c": 0.98, "ha3c_untrained": 0.98, "no_aug": -0.9, "theta_smooth": 0.0}
 
 
 def load_solution():
@@ -42,10 +42,16 @@ def verdict(capsys, fn, *args, **kwargs):
 
 
 # ------------------------------------------------------------------ solutions
-def test_solution_is_accepted(capsys):
-    results = load_solution().check(outcome=OUTCOME, r2=R2)
-    out = capsys.readouterr().out
-    assert results == [True, True, True] and out.count("Correct") == 3, out
+# (tests/test_exercises.py runs the whole solution file, exercise A's training included)
+@pytest.fixture(scope="module")
+def probe_data():
+    return ex.probe_rollout(episodes=6)[:3]                        # windows, theta_dot, episode: a short rollout
+
+
+def test_solutions_b_and_c_are_accepted(probe_data, capsys):
+    sol = load_solution()
+    assert verdict(capsys, ex.check_partial_prediction, sol.predicted, sol.reason, outcome=OUTCOME)[0] is True
+    assert verdict(capsys, ex.check_probe_prediction, sol.predicted_c, *probe_data)[0] is True
     assert len(ex.CHECKERS) == 3
 
 
@@ -61,80 +67,75 @@ def placeholder(*args, **kwargs):
 
 
 @pytest.mark.parametrize("checker,args", [
-    (ex.check_td3_target, (placeholder,)),
+    (ex.check_two_frame_observation, (placeholder,)),
     (ex.check_partial_prediction, ({"ha3c": "?", "no_aug": "?", "copy_aug": "?"}, "?")),
-    (ex.check_probe_reading, ({k: "?" for k in ex.PROBE_STATEMENTS}, R2)),
+    (ex.check_probe_prediction, ({k: "?" for k in ex.PROBE_ENCODERS}, None, None, None)),
 ])
 def test_skeleton_is_not_yet_and_does_not_raise(checker, args, capsys):
     ok, out = verdict(capsys, checker, *args)
     assert ok is False and out.startswith("Not yet: not answered yet"), out
 
 
-# ------------------------------------------------------------------ exercise A: wrong targets
-def _parts(agent, next_window, noise, clamp=True, smooth=True, online=False, actor=None, critic=None):
-    s = next_window[:, -1]
-    actor, critic = ((agent.actor, agent.critic) if online else
-                     (actor or agent.actor_target, critic or agent.critic_target))
-    a = actor(s, None) + (noise if smooth else 0)
-    return critic(s, a.clamp(-1, 1) if clamp else a, None, None)                 # (B, 2)
+# ------------------------------------------------------------------ exercise A: the observation that trains
+def velocity(prev, obs):
+    return load_solution().two_frames(prev, obs)
 
 
-def right(agent, r, nw, nd, noise):
-    return r + nd * agent.cfg.gamma * _parts(agent, nw, noise).min(-1, keepdim=True)[0]
+TYPICAL = {"obs": lambda p, o: o, "prev": lambda p, o: p, "concat": lambda p, o: np.r_[p, o],
+           "diff": lambda p, o: np.r_[o, o - p]}
 
 
-WRONG_TARGETS = {
-    "online": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, online=True).min(-1, keepdim=True)[0],
-    "online_actor": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, actor=ag.actor).min(-1, keepdim=True)[0],
-    "online_critic": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, critic=ag.critic).min(-1, keepdim=True)[0],
-    "done_flipped": lambda ag, r, nw, nd, n: r + (1 - nd) * ag.cfg.gamma * _parts(ag, nw, n).min(-1, keepdim=True)[0],
-    "q1": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n)[:, :1],
-    "mean": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n).mean(-1, keepdim=True),
-    "max": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n).max(-1, keepdim=True)[0],
-    "no_not_done": lambda ag, r, nw, nd, n: r + ag.cfg.gamma * _parts(ag, nw, n).min(-1, keepdim=True)[0],
-    "no_noise": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, smooth=False).min(-1, keepdim=True)[0],
-    "no_clamp": lambda ag, r, nw, nd, n: r + nd * ag.cfg.gamma * _parts(ag, nw, n, clamp=False).min(-1, keepdim=True)[0],
-    "no_gamma": lambda ag, r, nw, nd, n: r + nd * _parts(ag, nw, n).min(-1, keepdim=True)[0],
-}
+def test_typical_answers_are_recognised():
+    pairs = ex._frame_pairs(16)
+    assert {name: ex._two_frames_kind(fn, pairs) for name, fn in TYPICAL.items()} == {n: n for n in TYPICAL}
+    assert ex._two_frames_kind(velocity, pairs) is None
 
 
-@pytest.mark.parametrize("mistake", list(WRONG_TARGETS))
-def test_wrong_target_gets_a_nudge_then_its_hint(mistake, capsys):
-    fn = WRONG_TARGETS[mistake]
-    ok, first = verdict(capsys, ex.check_td3_target, fn)
-    assert ok is False and first.strip() == f"Not yet: {ex.TARGET_NUDGE}", first
-    ok, second = verdict(capsys, ex.check_td3_target, fn)
-    assert ok is False and second.strip() == f"Not yet: {ex.TARGET_HINTS[mistake]}", second
+def test_the_solution_recovers_the_hidden_velocity():
+    # the simulator's theta_dot, from two observations one step apart
+    for prev, obs, theta_dot in ex._frame_pairs(64):
+        assert abs(velocity(prev, obs)[2] - theta_dot) < 1e-3
 
 
-def test_a_target_of_the_wrong_shape_is_refused(capsys):
-    flat = lambda *a: right(*a).squeeze(-1)                                              # noqa: E731
-    verdict(capsys, ex.check_td3_target, flat)
-    ok, out = verdict(capsys, ex.check_td3_target, flat)
-    assert ok is False and "shape (" in out
+def test_the_verdict_is_the_trained_return(monkeypatch, capsys):
+    # graded by what the agent reaches, not by the form of the answer: a concatenation that trained well passes
+    monkeypatch.setattr(ex, "train_on_two_frames", lambda fn: [{"return_mean": -300.0}])
+    ok, out = verdict(capsys, ex.check_two_frame_observation, TYPICAL["concat"])
+    assert ok is True and "-300 after 12,000 steps" in out, out
+    monkeypatch.setattr(ex, "train_on_two_frames", lambda fn: [{"return_mean": -1200.0}])
+    assert verdict(capsys, ex.check_two_frame_observation, velocity)[0] is False
 
 
-def test_wrapping_the_package_target_does_not_pass(capsys):
-    for wrapper in (lambda ag, r, nw, nd, n: ag.td_target(r, nw, nd),
-                    lambda ag, r, nw, nd, n: ag.clipped_target(r, nw, nd, n, ag.q_min, ag.q_max)):
-        ok, out = verdict(capsys, ex.check_td3_target, wrapper)
-        assert ok is False and "not with agent.td_target" in out, out
+@pytest.mark.parametrize("kind,nudge,hint", [
+    ("obs", "current frame alone", "one frame is all no_aug sees"),
+    ("prev", "only the frame before", "a change between the two frames"),
+    ("concat", "do the computation for it", "angle difference"),
+    ("diff", "make it the velocity", "atan2"),
+])
+def test_a_typical_answer_that_does_not_train_gets_its_hints(kind, nudge, hint, monkeypatch, capsys):
+    monkeypatch.setattr(ex, "train_on_two_frames", lambda fn: [{"return_mean": -1200.0}])
+    ok, first = verdict(capsys, ex.check_two_frame_observation, TYPICAL[kind])
+    assert ok is False and nudge in first and hint not in first and "-1200 after" in first, first
+    ok, second = verdict(capsys, ex.check_two_frame_observation, TYPICAL[kind])
+    assert ok is False and hint in second, second
 
 
-def test_the_notebook_batch_and_agent_are_used(capsys):
-    from ha3c_teach.model_io import make_agent
-    agent = make_agent("Pendulum-v1", "td3", seed=0, hidden_dim=64, device="cpu")
-    g = torch.Generator().manual_seed(0)
-    batch = (torch.randn(5, 1, 3, generator=g), torch.rand(5, 1, generator=g), torch.randn(5, 1, generator=g),
-             torch.randn(5, 1, 3, generator=g), torch.ones(5, 1))
-    assert verdict(capsys, ex.check_td3_target, right, agent=agent, batch=batch)[0] is True
-    # right except on batches of 5 rows: caught only because the notebook's batch is among the cases
-    sneaky = lambda ag, r, nw, nd, n: right(ag, r, nw, nd, n) * (1.5 if len(r) == 5 else 1)       # noqa: E731
-    assert verdict(capsys, ex.check_td3_target, sneaky)[0] is True
-    assert verdict(capsys, ex.check_td3_target, sneaky, agent=agent, batch=batch)[0] is False
-    hopper = make_agent("Hopper-v4", "ha3c", hidden_dim=32, zs_dim=16, device="cpu")
-    ok, out = verdict(capsys, ex.check_td3_target, right, agent=hopper)
-    assert ok is False and "td3 preset" in out
+def test_the_current_frame_alone_really_fails_the_threshold(capsys):
+    # one real training (about 40 s): the memoryless observation does not reach the threshold
+    ok, out = verdict(capsys, ex.check_two_frame_observation, TYPICAL["obs"])
+    assert ok is False and "current frame alone" in out, out
+
+
+@pytest.mark.parametrize("fn,message", [
+    (lambda p, o: np.r_[o, np.nan], "NaN or inf"),
+    (lambda p, o, n=iter(range(10**6)): np.zeros(1 + next(n) % 2), "the same length"),
+    (lambda p, o: "fast", "a vector of numbers"),
+    (lambda p, o: 1 / 0, "raised ZeroDivisionError"),
+])
+def test_a_malformed_observation_is_one_line_and_does_not_train(fn, message, monkeypatch, capsys):
+    monkeypatch.setattr(ex, "train_on_two_frames", lambda fn: pytest.fail("trained a malformed answer"))
+    ok, out = verdict(capsys, ex.check_two_frame_observation, fn)
+    assert ok is False and message in out and len(out.strip().splitlines()) == 1, out
 
 
 # ------------------------------------------------------------------ exercise B: the prediction
@@ -189,42 +190,60 @@ def test_partial_outcome_reads_welch_intervals():
         ex.partial_outcome([r for r in runs if r["info"]["preset"] != "copy_aug"])
 
 
-# ------------------------------------------------------------------ exercise C: the probe
-SOLUTION_C = {"carried": "shown", "history_partial": "not shown", "learnt": "not shown", "used": "not shown"}
+# ------------------------------------------------------------------ exercise C: predict the probe
+SOLUTION_C = {"copy_aug": "does not", "concat_aug, k = 2": "reads it", "ha3c_lstm": "reads it"}
 
 
-@pytest.mark.parametrize("key", list(SOLUTION_C))
-def test_wrong_probe_reading_gets_a_nudge_then_its_hint(key, capsys):
-    answers = dict(SOLUTION_C, **{key: "not shown" if SOLUTION_C[key] == "shown" else "shown"})
-    ok, first = verdict(capsys, ex.check_probe_reading, answers, R2)
-    assert ok is False and "1 of the 4 statements" in first, first
-    ok, second = verdict(capsys, ex.check_probe_reading, answers, R2)
-    start = {"carried": "compare the read-out's R^2", "history_partial": "a linear probe finds what",
-             "learnt": "compare the trained agent's", "used": "a read-out says what"}[key]
-    assert ok is False and second.startswith("Not yet: " + start), second
+def flipped(key):
+    return dict(SOLUTION_C, **{key: "reads it" if SOLUTION_C[key] == "does not" else "does not"})
 
 
-def test_probe_truths_follow_the_measurements(capsys):
-    learnt = dict(R2, ha3c_untrained=0.5)                 # had training added the velocity, "learnt" would be shown
-    assert ex.probe_truths(learnt)["learnt"] == "shown" and ex.probe_truths(R2)["learnt"] == "not shown"
-    assert verdict(capsys, ex.check_probe_reading, dict(SOLUTION_C, learnt="shown"), learnt)[0] is True
-    assert ex.probe_truths(dict(R2, ha3c=0.1))["carried"] == "not shown"
+@pytest.mark.parametrize("key,hint", [("copy_aug", "copied k - 1 times"), ("concat_aug, k = 2", "two frames hold"),
+                                      ("ha3c_lstm", "an untrained CNN already")])
+def test_wrong_probe_prediction_gets_a_nudge_then_its_hint(key, hint, probe_data, capsys):
+    ok, first = verdict(capsys, ex.check_probe_prediction, flipped(key), *probe_data)
+    assert ok is False and "for 1 of the 3 encoders" in first and hint not in first, first
+    ok, second = verdict(capsys, ex.check_probe_prediction, flipped(key), *probe_data)
+    assert ok is False and hint in second, second
 
 
-def test_hints_never_print_the_answer(capsys):
-    for mistake, fn in WRONG_TARGETS.items():
+def test_probe_prediction_follows_the_measurement(probe_data, monkeypatch, capsys):
+    # verified against the probe it runs, not a stored answer
+    monkeypatch.setattr(ex, "probe_other_encoders", lambda *a: {k: 0.95 for k in ex.PROBE_ENCODERS})
+    assert verdict(capsys, ex.check_probe_prediction, SOLUTION_C, *probe_data)[0] is False
+    assert verdict(capsys, ex.check_probe_prediction, {k: "reads it" for k in SOLUTION_C}, *probe_data)[0] is True
+
+
+def test_probe_r2_is_a_held_out_ridge_fit():
+    rng = np.random.default_rng(0)
+    X, ep = rng.normal(size=(400, 3)), np.repeat(np.arange(8), 50)
+    assert ex.probe_r2(X, X @ np.array([1.0, -2.0, 0.5]) + 3, ep, lam=1e-9) == pytest.approx(1.0, abs=1e-6)
+    assert ex.probe_r2(X, rng.normal(size=400), ep) < 0.05       # noise: no better than the held-out mean
+
+
+@pytest.mark.parametrize("predicted,message", [
+    ({"copy_aug": "maybe", "concat_aug, k = 2": "reads it", "ha3c_lstm": "reads it"}, '"reads it" or "does not"'),
+    ({"copy_aug": "does not"}, "the keys"),
+])
+def test_malformed_probe_prediction_is_one_line(predicted, message, probe_data, capsys):
+    ok, out = verdict(capsys, ex.check_probe_prediction, predicted, *probe_data)
+    assert ok is False and message in out and len(out.strip().splitlines()) == 1, out
+
+
+def test_hints_never_print_the_answer(probe_data, monkeypatch, capsys):
+    monkeypatch.setattr(ex, "train_on_two_frames", lambda fn: [{"return_mean": -1200.0}])
+    for fn in TYPICAL.values():
         for _ in range(2):
-            out = verdict(capsys, ex.check_td3_target, fn)[1]
-            assert ".min(" not in out and "keepdim" not in out, out
+            out = verdict(capsys, ex.check_two_frame_observation, fn)[1]
+            assert not re.search(r"0\.05|/ *dt|arctan2|atan2\(", out), out
     for predicted, reason, *_ in PREDICTIONS:
         for _ in range(2):
             out = verdict(capsys, ex.check_partial_prediction, predicted, reason, outcome=OUTCOME)[1]
             assert not re.search(r"reason is B\b|answer is|\bhurt\b|detectable", out), out
     for key in SOLUTION_C:
-        answers = dict(SOLUTION_C, **{key: "not shown" if SOLUTION_C[key] == "shown" else "shown"})
         for _ in range(2):
-            out = verdict(capsys, ex.check_probe_reading, answers, R2)[1]
-            assert '"shown"' not in out and "not shown" not in out, out
+            out = verdict(capsys, ex.check_probe_prediction, flipped(key), *probe_data)[1]
+            assert '"reads it"' not in out and '"does not"' not in out and "answer" not in out, out
 
 
 # ------------------------------------------------------------------ the notebook
@@ -239,11 +258,3 @@ def test_notebook_has_three_exercise_cells_each_followed_by_its_checker():
         assert "Not yet" in out and "Correct" not in out, (i, out)
     assert not [i for i, c in enumerate(cells) if re.search(r"^def check_", "".join(c["source"]), re.M)]
     assert "took" in "".join(cells[-1]["source"])
-
-
-def test_clipping_the_given_noise_again_is_accepted(capsys):
-    """eq. 3 and TD3 write clip(noise, -c, c); the noise handed in is already clipped, so a student who
-    clips it again, as the formula reads, is right."""
-    reclip = lambda ag, r, nw, nd, n: right(ag, r, nw, nd, n.clamp(-ag.cfg.noise_clip, ag.cfg.noise_clip))  # noqa: E731
-    ok, out = verdict(capsys, ex.check_td3_target, reclip)
-    assert ok is True and out.startswith("Correct"), out

@@ -24,17 +24,22 @@ def encoder_params(d, k, N, C=64, H=256, Z=256):
     return branch + (d * H + H) + ((H + N) * H + H) + (H * Z + Z)
 
 
-# Exercise C.  Copy-Aug's branch reads s_t copied k - 1 times and nothing of the past (nets.CopyHistory.past), so
-# f sees s_t twice, once through the branch and once uncompressed, and z^s is a function of s_t alone (b).  It is
-# the same CNN, so it has exactly HA3C's parameters (not d); equal rows give equal, not zero, convolution outputs
-# (the kernels' weights and biases are not zero), so every position has the same value and max = mean (not c);
-# and the past has no path into z^s at all, weak or strong (not a).
-answer_c = "b"
+# Exercise C.  The colleague counts the real rows of a window as min(ep_pos, k); a state p steps into its episode
+# has p + 1 states of its episode up to and including itself (p before it, and s_t), so the count is
+# min(ep_pos + 1, k).  The bug zeroes s_t itself at every episode's first step and drops the episode's first state
+# from the next k - 1 windows: only the first k windows of each episode are wrong, which is why it still trains.
+def fixed_windows(states, ep_pos, idx, k):
+    import torch
+    out = torch.zeros(len(idx), k, states.shape[1], dtype=states.dtype)          # (B, k, d), zero padding
+    for b, t in enumerate(idx.tolist()):
+        n = min(int(ep_pos[t]) + 1, k)                # real rows: the episode's states up to and including s_t
+        out[b, k - n:] = states[t - n + 1: t + 1]
+    return out
 
 
 def check():
     return [exercises.check_mixed_windows(mixed_windows), exercises.check_encoder_params(encoder_params),
-            exercises.check_copy_aug_statement(answer_c)]
+            exercises.check_window_fix(fixed_windows)]
 
 
 if __name__ == "__main__":

@@ -2,17 +2,15 @@
 from ha3c_teach.course.exercises import nb03b as exercises
 
 
-# Exercise A.  TD3's target, piece by piece (Background section of the notebook):
-#   s'  = the last state of the next window (k = 1 for the td3 preset: the window is one state)
-#   a'  = mu'(s') + noise, clamped to the action range [-1, 1]        (target policy smoothing)
-#   q'  = both heads of the target critic at (s', a'), the smaller one (twin critics)
-#   y   = r + gamma * not_done * q'                                     (Bellman target; no value after a termination)
-# The networks take the encoder's outputs as extra inputs; TD3 has no encoder, hence the Nones.
-def td3_target(agent, reward, next_window, not_done, noise):
-    s_next = next_window[:, -1]
-    a_next = (agent.actor_target(s_next, None) + noise).clamp(-1, 1)
-    q_next = agent.critic_target(s_next, a_next, None, None).min(-1, keepdim=True)[0]      # (B, 2) -> (B, 1)
-    return reward + not_done * agent.cfg.gamma * q_next
+# Exercise A.  Pendulum's state is (cos theta, sin theta, theta_dot); -P hides theta_dot.  Two frames one step apart
+# give the angle difference theta_t - theta_(t-1), through atan2 of the sine and cosine of the difference (no jump at
+# +-pi); Pendulum-v1 integrates theta_t = theta_(t-1) + dt * theta_dot_t with dt = 0.05, so the difference over dt is
+# the velocity itself.  The agent then sees the full state again: a Markov task, as easy as Pendulum-v1.
+def two_frames(prev, obs):
+    import numpy as np
+    cos_d = prev[0] * obs[0] + prev[1] * obs[1]          # cos(theta_t - theta_(t-1))
+    sin_d = prev[0] * obs[1] - prev[1] * obs[0]          # sin(theta_t - theta_(t-1))
+    return np.r_[obs, np.arctan2(sin_d, cos_d) / 0.05]   # (3,): cos, sin, theta_dot
 
 
 # Exercise B.  no_aug's actor and critic see s_t = (cos theta, sin theta) only; copy_aug's CNN sees s_t copied
@@ -25,21 +23,22 @@ predicted = {"ha3c": "no detectable change", "no_aug": "clearly hurt", "copy_aug
 reason = "B"
 
 
-# Exercise C.  carried: HA3C's z^s gives the velocity on held-out episodes (R^2 near 1): shown.
-# history_partial: the probe is linear, so a middling R^2 says what a linear read-out of the 8 numbers finds, not
-# what they hold: the raw window determines theta_dot, yet its linear read-out scores low: not shown.  learnt: the untrained agent's z^s reads the velocity
-# as well, so the probe does not show that training put it there.  used: a read-out says what the features hold,
-# not what the actor does with it (that needs an intervention, e.g. removing the direction and watching the actions).
-answers = {"carried": "shown", "history_partial": "not shown", "learnt": "not shown", "used": "not shown"}
+# Exercise C.  copy_aug's branch reads s_t copied k - 1 times: its z^s is a function of (cos theta, sin theta)
+# alone, like no_aug's, and a function of the angle cannot give the velocity (the same angle comes with both
+# directions of swing): it does not.  Two frames side by side hold the angle difference of one step; 256 random
+# ELU features of them make it linearly decodable, as the untrained CNN did for HA3C: concat_aug with k = 2 reads it.
+# The untrained LSTM reads the same past states as the CNN, and its random recurrent features carry the difference
+# too: it reads it.
+predicted_c = {"copy_aug": "does not", "concat_aug, k = 2": "reads it", "ha3c_lstm": "reads it"}
 
 
-def check(outcome=None, r2=None):
-    """Run the solutions through the checkers: `outcome` and `r2` default to the shipped runs and to R^2 values
-    of the notebook's kind (a trained and an untrained HA3C both near 1)."""
-    r2 = r2 or {"ha3c": 0.98, "ha3c_untrained": 0.98, "no_aug": -0.9, "theta_smooth": 0.0}
-    return [exercises.check_td3_target(td3_target),
+def check(outcome=None, probe_data=None):
+    """Run the solutions through the checkers: `outcome` defaults to the shipped runs, `probe_data` (windows,
+    velocity, episodes) to a rollout of the notebook's kind (exercises.probe_rollout)."""
+    probe_data = probe_data or exercises.probe_rollout()
+    return [exercises.check_two_frame_observation(two_frames),
             exercises.check_partial_prediction(predicted, reason, outcome=outcome),
-            exercises.check_probe_reading(answers, r2)]
+            exercises.check_probe_prediction(predicted_c, *probe_data[:3])]
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import correct, graded, not_yet, unanswered, NOT_ANSWERED, _Raised, _call, _as_int, _n_params
+from .common import correct, graded, not_yet, unanswered, NOT_ANSWERED, _Raised, _call, _as_int, _n_params, _names
 
 
 def _episode_positions(lengths) -> np.ndarray:
@@ -101,52 +101,73 @@ def check_encoder_params(fn) -> bool:
                   "has i·o weights and o biases")
 
 
-COPY_STATEMENTS = {
-    "a": "Copy-Aug's z^s depends on the past states through the CNN branch, only more weakly than HA3C's.",
-    "b": "Copy-Aug's z^s is a function of s_t alone: two windows with the same s_t and different pasts give the "
-         "same z^s.",
-    "c": "Copy-Aug's branch output is zero: the k - 1 copies cancel in the convolution.",
-    "d": "Copy-Aug has fewer parameters than HA3C, because its copies need only one kernel position.",
-}
-
-
-def _copy_aug_facts() -> dict:
-    """What the package's Copy-Aug encoder does, measured: does z^s change with the past, is the branch output zero,
-    and are its parameters as many as HA3C's."""
+def colleague_windows(states, ep_pos, idx, k):
+    """Notebook 03, exercise C: a colleague's window builder, with one bug that still trains.  states (n, d) in the
+    order they were stored (no ring), ep_pos (n,), idx (B,) rows of the current states; returns (B, k, d), oldest
+    first, zero rows before the episode's first state."""
     import torch
-    from ...config import Config
-    from ...nets import StateEncoder
-    torch.manual_seed(0)
-    copy, ha3c = (StateEncoder(11, Config(history=h, k=6, N=8)) for h in ("copy", "cnn"))
-    w1 = torch.randn(16, 6, 11)
-    w2 = torch.cat([torch.randn(16, 5, 11), w1[:, -1:]], 1)                     # same s_t, another past
-    with torch.no_grad():
-        return {"past_matters": not torch.allclose(copy(w1), copy(w2)),
-                "branch_zero": bool((copy.history(w1) == 0).all()),
-                "fewer_params": _n_params(copy) < _n_params(ha3c)}
+    out = torch.zeros(len(idx), k, states.shape[1], dtype=states.dtype)
+    for b, t in enumerate(idx.tolist()):
+        n = min(int(ep_pos[t]), k)                    # how many rows of the window are real states
+        if n > 0:
+            out[b, k - n:] = states[t - n + 1: t + 1]
+    return out
 
 
-def check_copy_aug_statement(answer) -> bool:
-    """Notebook 03, exercise C: the letter of the true statement of COPY_STATEMENTS, decided by
-    measuring the package's Copy-Aug encoder."""
-    if unanswered(answer):
-        return not_yet(NOT_ANSWERED)
-    letter = str(answer).strip().lower().strip("()")
-    if letter not in COPY_STATEMENTS:
-        return not_yet(f"answer with one letter, from {min(COPY_STATEMENTS)} to {max(COPY_STATEMENTS)}")
-    facts = _copy_aug_facts()
-    truth = {"a": facts["past_matters"], "b": not facts["past_matters"], "c": facts["branch_zero"],
-             "d": facts["fewer_params"]}
-    if truth[letter]:
-        return correct("checked on the package's Copy-Aug encoder")
-    first = {"a": "which rows of the window does Copy-Aug's branch read?",
-             "c": "the copies are all the same row; does a convolution of equal rows give zero?",
-             "d": "Copy-Aug is built as 'the same CNN'; does the kernel's size depend on what it is fed?"}[letter]
-    return graded(f"copy_aug/{letter}", first,
-                  "test it: build StateEncoder(11, Config(history='copy', k=6, N=8)), and feed it two windows "
-                  "that share their last row and differ before it; compare also its parameter count with the "
-                  "'cnn' encoder's")
+def _window_cases():
+    """(states, ep_pos, k) buffers of short and long episodes, k = 2 to 24: every row of each is checked."""
+    import torch
+    g = torch.Generator().manual_seed(3)
+    cases = []
+    for lengths, k, d in (((3, 3), 3, 2), ((1, 5, 2, 9), 4, 3), ((20, 35, 12), 6, 11), ((40, 1, 1, 25), 2, 2),
+                          ((60, 30), 24, 3)):
+        ep_pos = torch.cat([torch.arange(n) for n in lengths])
+        cases.append((torch.randn(len(ep_pos), d, generator=g), ep_pos, k))
+    return cases
+
+
+def _unchanged(fn, cases) -> bool:
+    import torch
+    return all(torch.equal(torch.as_tensor(_call(fn, st.clone(), ep.clone(), torch.arange(len(ep)), k)),
+                           colleague_windows(st, ep, torch.arange(len(ep)), k)) for st, ep, k in cases)
+
+
+def check_window_fix(fn) -> bool:
+    """Notebook 03, exercise C: fn(states, ep_pos, idx, k) = colleague_windows with its bug fixed, compared with
+    history.gather_windows on every row of buffers of short and long episodes.  Calling gather_windows itself, or
+    handing back the colleague's function unchanged, is refused."""
+    import torch
+    from ...history import gather_windows
+    if _names(fn) & {"gather_windows", "RollingWindow", "KOrderReplay"}:
+        return not_yet("fix the colleague's loop yourself, without calling the package's gather_windows")
+    cases = _window_cases()
+    try:
+        if _unchanged(fn, cases):
+            return graded("windows/unchanged", "that is still the colleague's function: build the windows of a tiny "
+                          "buffer by hand (two episodes of 3 states, k = 3) and compare",
+                          "count, for states at ep_pos = 0, 1 and 2, how many real states each window should hold, "
+                          "and compare with the colleague's n")
+        wrong_rows = []
+        for states, ep_pos, k in cases:
+            idx = torch.arange(len(ep_pos))
+            got = torch.as_tensor(_call(fn, states.clone(), ep_pos.clone(), idx, k))
+            truth = gather_windows(states, ep_pos, idx, k)
+            if got.shape != truth.shape:
+                return not_yet(f"return the windows as a (B, k, d) tensor, here {tuple(truth.shape)}; got "
+                               f"{tuple(got.shape)}")
+            bad = ~torch.isclose(got.float(), truth.float()).all(-1).all(-1)          # (B,) wrong windows
+            wrong_rows += [int(ep_pos[i]) for i in torch.nonzero(bad).flatten()]
+    except _Raised as e:
+        return not_yet(str(e))
+    if not wrong_rows:
+        return correct(f"every window of {len(cases)} buffers equals the package's")
+    if all(p < 24 for p in wrong_rows):
+        return graded("windows/start", f"{len(wrong_rows)} windows still differ, all near an episode's start",
+                      "a window ends with s_t itself: is s_t counted among the real rows at every ep_pos?")
+    return graded("windows/other", f"{len(wrong_rows)} windows differ, also far from any episode start: compare "
+                  "one of them with the window the text describes", "the window of row t holds rows t - k + 1 .. t, "
+                  "oldest first, s_t last")
 
 
 # The checkers of this notebook, in the order its exercises come: the tests run the solutions through them.
-CHECKERS = (check_mixed_windows, check_encoder_params, check_copy_aug_statement,)
+CHECKERS = (check_mixed_windows, check_encoder_params, check_window_fix,)

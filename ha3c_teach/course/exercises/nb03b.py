@@ -8,149 +8,141 @@ from __future__ import annotations
 from .common import NOT_ANSWERED, _call, _Raised, correct, graded, not_yet, unanswered
 
 
-# ------------------------------------------------------------------ exercise A: TD3's target from its parts
-TARGET_NUDGE = ("compare your target with y = r + gamma * not_done * min_i Q'_i(s', clip(mu'(s') + noise, -1, 1)) "
-                "term by term, on a batch where not_done has zeros")
+# ------------------------------------------------------------------ exercise A: give TD3 its velocity back
+# A plain TD3 (the td3 preset, 64-wide networks, the small budget) trains on Pendulum-v1-P through the student's
+# observation; its last evaluation (5 episodes) must beat TWO_FRAMES_THRESHOLD.  Measured with
+# `python -m ha3c_teach.course.exercises.nb03b` (data/exercises/two_frames.json says how): the velocity recovered from
+# two frames, like the full state, ends at -100 to -320 on every seed; the current frame alone, two frames side by
+# side, or the current frame with its change end below -700.
+TWO_FRAMES_ENV, TWO_FRAMES_STEPS, TWO_FRAMES_SEED, TWO_FRAMES_THRESHOLD = "Pendulum-v1-P", 12_000, 0, -500.0
+TWO_FRAMES_CONFIG = dict(hidden_dim=64, eval_freq=2_000, eval_episodes=5)
 
 
-def _td3_agent(agent=None):
-    """A private td3 agent whose target networks differ from the networks being trained."""
-    import copy
-    import torch
-    if agent is None:
-        from ...config import make_config
-        from ...families import build_agent
-        agent = build_agent(3, 1, make_config("td3", env_id="Pendulum-v1", hidden_dim=64), seed=7)
-    agent = copy.deepcopy(agent)
-    g = torch.Generator().manual_seed(11)
-    with torch.no_grad():                     # move the trained networks away from their targets
-        for net in (agent.actor, agent.critic):
-            for p in net.parameters():
-                p.add_(0.3 * torch.randn(p.shape, generator=g))
-        for p in agent.actor_target.parameters():  # and the target actor near its bounds, so that mu'(s') plus
-            p.add_(0.5 * torch.randn(p.shape, generator=g))    # the clipped noise leaves [-1, 1] and clamping matters
-    return agent
+def _two_frames_env(fn):
+    """Pendulum-v1-P whose observation is fn(previous observation, current observation): at a reset both are the
+    first observation.  Returns a gymnasium env."""
+    import gymnasium as gym
+    import numpy as np
+    from ...envs import make_env
+
+    class TwoFrames(gym.ObservationWrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            o, _ = env.reset(seed=0)
+            n = len(np.asarray(fn(o, o), dtype=np.float32).ravel())
+            self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
+            self.prev = o
+
+        def reset(self, *, seed=None, options=None):
+            o, info = self.env.reset(seed=seed, options=options)
+            self.prev = o
+            return self.observation(o), info
+
+        def observation(self, o):
+            out = np.asarray(fn(self.prev.copy(), o.copy()), dtype=np.float32).ravel()
+            self.prev = o
+            return out
+    return TwoFrames(make_env(TWO_FRAMES_ENV))
 
 
-def _target_batches(agent, batch=None):
-    """(reward, next_window, not_done, noise, through_td_target) cases: the notebook's batch (when given)
-    and made-up ones; the first noise of each is the agent's own draw, so that agent.td_target gives the truth."""
-    import torch
-    g = torch.Generator().manual_seed(5)
-    d, A = agent.state_dim, agent.action_dim
-    cases = []
-    if batch is not None:
-        _, _, reward, next_window, not_done = batch
-        cases.append((reward.float(), next_window.float(), not_done.float()))
-    for B in (64, 9):
-        reward = torch.randn(B, 1, generator=g) * 3
-        next_window = torch.randn(B, 1, d, generator=g)
-        not_done = (torch.rand(B, 1, generator=g) > 0.3).float()
-        not_done[0] = 0.0
-        cases.append((reward, next_window, not_done))
-    out = []
-    for reward, next_window, not_done in cases:
-        out.append((reward, next_window, not_done, None))                         # the agent's own noise
-        c = agent.cfg.noise_clip                                                  # clipped, as the exercise promises
-        big = (torch.randn(reward.shape[0], A, generator=g) * 3 * c).clamp(-c, c)  # still pushes a' past the bounds
-        out.append((reward, next_window, not_done, big))
+def train_on_two_frames(fn, steps: int = TWO_FRAMES_STEPS, seed: int = TWO_FRAMES_SEED) -> list[dict]:
+    """Train the td3 preset on Pendulum-v1-P observed through fn(prev, obs); returns the run's evaluations
+    (the last one is what exercise A grades).  About 40 s on 2 CPU cores."""
+    import gymnasium as gym
+    from ...config import make_config
+    from ...loop import Trainer
+    env_id = "HA3CExercise/PendulumTwoFrames-v0"
+    if env_id in gym.registry:
+        del gym.registry[env_id]
+    gym.register(env_id, entry_point=lambda **_: _two_frames_env(fn))
+    try:
+        cfg = make_config("td3", env_id="Pendulum-v1", small=True, **TWO_FRAMES_CONFIG)
+        return Trainer(env_id, cfg, steps=steps, seed=seed, progress=False, preset="td3").run()
+    finally:
+        del gym.registry[env_id]
+
+
+def _frame_pairs(n: int = 64):
+    """(prev, obs, theta_dot) of Pendulum-v1-P along a random rollout: obs and prev are (cos, sin) one step apart."""
+    import numpy as np
+    from ...envs import make_env
+    env, rng, out = make_env(TWO_FRAMES_ENV), np.random.default_rng(3), []
+    prev, _ = env.reset(seed=3)
+    for _ in range(n):
+        obs, *_ = env.step(rng.uniform(-2, 2, 1).astype(np.float32))
+        out.append((prev.copy(), obs.copy(), float(env.unwrapped.state[1])))
+        prev = obs
     return out
 
 
-def _variants(agent, reward, next_window, not_done, noise) -> dict:
-    """The typical wrong targets, built from the parts."""
-    import torch
-    s = next_window[:, -1]
-    gamma = agent.cfg.gamma
-    with torch.no_grad():
-        def q(actor, critic, smooth=True, clamp=True):
-            a = actor(s, None) + (noise if smooth else 0)
-            return critic(s, a.clamp(-1, 1) if clamp else a, None, None)             # (B, 2)
-        qt = q(agent.actor_target, agent.critic_target)
-        return {
-            "online": reward + not_done * gamma * q(agent.actor, agent.critic).min(-1, keepdim=True)[0],
-            "online_actor": reward + not_done * gamma * q(agent.actor, agent.critic_target).min(-1, keepdim=True)[0],
-            "online_critic": reward + not_done * gamma * q(agent.actor_target, agent.critic).min(-1, keepdim=True)[0],
-            "done_flipped": reward + (1 - not_done) * gamma * qt.min(-1, keepdim=True)[0],
-            "q1": reward + not_done * gamma * qt[:, :1],
-            "mean": reward + not_done * gamma * qt.mean(-1, keepdim=True),
-            "max": reward + not_done * gamma * qt.max(-1, keepdim=True)[0],
-            "no_not_done": reward + gamma * qt.min(-1, keepdim=True)[0],
-            "no_noise": reward + not_done * gamma * q(agent.actor_target, agent.critic_target, smooth=False).min(-1, keepdim=True)[0],
-            "no_clamp": reward + not_done * gamma * q(agent.actor_target, agent.critic_target, clamp=False).min(-1, keepdim=True)[0],
-            "no_gamma": reward + not_done * qt.min(-1, keepdim=True)[0],
-        }
+def _two_frames_kind(fn, pairs) -> str | None:
+    """Which typical answer fn gives, from its outputs on `pairs`: "obs", "prev", "concat", "diff" or None."""
+    import numpy as np
+    outs = [np.asarray(fn(p.copy(), o.copy()), np.float64).ravel() for p, o, _ in pairs]
+    same = lambda ref: all(len(x) == len(r) and np.allclose(x, r, atol=1e-5) for x, r in zip(outs, ref))  # noqa: E731
+    kinds = {"obs": [o for _, o, _ in pairs], "prev": [p for p, _, _ in pairs],
+             "concat": [np.r_[p, o] for p, o, _ in pairs], "concat_rev": [np.r_[o, p] for p, o, _ in pairs],
+             "diff": [np.r_[o, o - p] for p, o, _ in pairs], "diff_only": [o - p for p, o, _ in pairs]}
+    for name, ref in kinds.items():
+        if same(ref):
+            return name.split("_")[0]
+    return None
 
 
-TARGET_HINTS = {
-    "online": "the target reads the target networks (agent.actor_target, agent.critic_target), not the ones being trained",
-    "online_actor": "the next action comes from the target actor (agent.actor_target), not the actor being trained",
-    "online_critic": "the next value comes from the target critic (agent.critic_target), not the critic being trained",
-    "done_flipped": "not_done is 1 while the episode goes on and 0 where it ended: it multiplies the next value as it is",
-    "q1": "TD3 has two critic heads (critic_target returns (B, 2)); the target takes the smaller of the two",
-    "mean": "the twin critics are combined by their minimum, not their mean: that is what curbs overestimation",
-    "max": "the twin critics are combined by their minimum: the larger one is the overestimating one",
-    "no_not_done": "where the episode ended (not_done = 0) there is no next value: multiply it by not_done",
-    "no_noise": "target policy smoothing: the next action is mu'(s') plus the given noise",
-    "no_clamp": "the smoothed next action must stay in the agent's action range: clamp it to [-1, 1]",
-    "no_gamma": "the next value is discounted by gamma (agent.cfg.gamma)",
-}
-
-
-def check_td3_target(fn, agent=None, batch=None) -> bool:
-    """Notebook 03b, exercise A: fn(agent, reward, next_window, not_done, noise) = TD3's target
-    y = r + gamma * not_done * min_i Q'_i(s', clip(mu'(s') + noise, -1, 1)), shape (B, 1), for a
-    td3-preset agent (no encoder, no value clipping), built from the agent's target networks.
-    Compared with agent.td_target (its noise drawn from the agent's generator, handed to fn too)
-    and with agent.clipped_target for noise that pushes actions past the bounds, on the
-    notebook's batch (when given) and on made-up ones.  agent.td_target and
-    agent.clipped_target are switched off while fn runs: the point is to build it."""
-    import torch
-    if agent is not None and (agent.cfg.encoder or agent.cfg.value_clipping):
-        return not_yet("this exercise is for the td3 preset: make_agent('Pendulum-v1', 'td3')")
-    agent = _td3_agent(agent)
-    matched = {name: True for name in TARGET_HINTS}
-    ok = True
-
-    def refuse(*_, **__):
-        raise RuntimeError("build the target from the agent's networks, not with agent.td_target or "
-                           "agent.clipped_target")
+def check_two_frame_observation(fn) -> bool:
+    """Notebook 03b, exercise A: fn(prev, obs) -> the observation a plain TD3 agent gets on Pendulum-v1-P, from
+    its last two observations (each (cos theta, sin theta)).  The agent trains on it for TWO_FRAMES_STEPS steps
+    (train_on_two_frames, about 40 s) and its last evaluation must beat TWO_FRAMES_THRESHOLD."""
+    import numpy as np
+    pairs = _frame_pairs()
     try:
-        for reward, next_window, not_done, noise in _target_batches(agent, batch):
-            B = reward.shape[0]
-            if noise is None:                          # agent.td_target's own draw: the truth is td_target itself
-                state = agent.generator.get_state()
-                extremes = (agent.running_min, agent.running_max)
-                truth = agent.td_target(reward, next_window, not_done)
-                agent.generator.set_state(state)
-                noise = agent.target_noise(B)
-                agent.generator.set_state(state)
-                agent.running_min, agent.running_max = extremes
-            else:
-                truth = agent.clipped_target(reward, next_window, not_done, noise, agent.q_min, agent.q_max)
-            agent.td_target = agent.clipped_target = refuse
-            try:
-                got = _call(fn, agent, reward.clone(), next_window.clone(), not_done.clone(), noise.clone())
-            finally:
-                del agent.td_target, agent.clipped_target
-            got = torch.as_tensor(got).detach().float()
-            if got.shape != truth.shape:
-                return graded("td3_target/shape", TARGET_NUDGE, f"one target per transition, shape {tuple(truth.shape)} "
-                              f"like reward; got {tuple(got.shape)}")
-            ok &= bool(torch.allclose(got, truth, atol=1e-4, rtol=1e-4))
-            for name, alt in _variants(agent, reward, next_window, not_done, noise).items():
-                matched[name] &= bool(torch.allclose(got, alt, atol=1e-4, rtol=1e-4))
+        outs = [np.asarray(_call(fn, p.copy(), o.copy()), dtype=np.float64).ravel() for p, o, _ in pairs]
     except _Raised as e:
         return not_yet(str(e))
-    except (TypeError, ValueError, RuntimeError) as e:
-        return not_yet(f"return a tensor of targets, shape (B, 1) ({type(e).__name__})")
-    if ok:
-        return correct("equal to agent.td_target and agent.clipped_target on every batch")
-    for name, hit in matched.items():
-        if hit:
-            return graded(f"td3_target/{name}", TARGET_NUDGE, TARGET_HINTS[name])
-    return graded("td3_target/other", TARGET_NUDGE, "more than one piece differs: build it step by step (s', the smoothed a', both "
-                  "target Q heads, then y) and compare each step with the walk-through above")
+    except (TypeError, ValueError):
+        return not_yet("return a vector of numbers (a list or a NumPy array)")
+    sizes = {len(x) for x in outs}
+    if len(sizes) != 1 or not 1 <= sizes.pop() <= 32:
+        return not_yet("return a vector of the same length (1 to 32 numbers) for every pair of observations")
+    if not all(np.isfinite(x).all() for x in outs):
+        return not_yet("your observation holds NaN or inf on some pairs of observations")
+    kind = _two_frames_kind(fn, pairs)
+    evaluations = train_on_two_frames(fn)
+    final = evaluations[-1]["return_mean"]
+    where = f"{final:.0f} after {TWO_FRAMES_STEPS:,d} steps, against {TWO_FRAMES_THRESHOLD:.0f} to pass"
+    if final > TWO_FRAMES_THRESHOLD:
+        return correct(f"a plain TD3 reading your observation ended at {where}")
+    hints = {"obs": ("the agent sees the current frame alone: what does the same angle need at two velocities?",
+                     "one frame is all no_aug sees; your function gets the previous frame too"),
+             "prev": ("the agent sees only the frame before: the velocity is still hidden",
+                      "a velocity is a change between the two frames"),
+             "concat": ("both frames are there, yet at this budget TD3 does not learn to compute the velocity "
+                        "from them: do the computation for it",
+                        "from two angles one step apart, what is the angular velocity? The frames are cosines and "
+                        "sines: turn them into an angle difference first, and mind its jump at +-pi"),
+             "diff": ("the change of (cos, sin) depends on the angle as well as on the velocity: make it the velocity "
+                      "itself", "the angle difference of two frames is what the velocity integrates to over one "
+                      "step; cosines and sines give it through atan2")}
+    first, second = hints.get(kind, ("your observation does not let TD3 learn the swing-up at this budget: "
+                                     "what does the agent need besides the angle?",
+                                     "Pendulum-v1's own state is (cos theta, sin theta, theta_dot): recover the "
+                                     "third number from the two frames"))
+    return graded(f"two_frames/{kind or 'other'}", f"{where}. {first}", f"{where}. {second}")
+
+
+def two_frames_calibration(seeds=range(4)) -> dict:
+    """The measurement behind TWO_FRAMES_THRESHOLD: the last evaluation of train_on_two_frames for the full state
+    (the velocity recovered exactly), the current frame alone, two frames side by side and the frame with its change,
+    over `seeds`.  {name: [final return per seed]}."""
+    import numpy as np
+
+    def velocity(prev, obs):
+        dtheta = np.arctan2(prev[0] * obs[1] - prev[1] * obs[0], prev[0] * obs[0] + prev[1] * obs[1])
+        return np.r_[obs, dtheta / 0.05]                     # Pendulum's dt: theta_t - theta_(t-1) = dt * theta_dot_t
+    variants = {"velocity from two frames": velocity, "current frame": lambda p, o: o,
+                "two frames side by side": lambda p, o: np.r_[p, o], "frame and its change": lambda p, o: np.r_[o, o - p]}
+    return {name: [round(train_on_two_frames(fn, seed=s)[-1]["return_mean"], 1) for s in seeds]
+            for name, fn in variants.items()}
 
 
 # ------------------------------------------------------------------ exercise B: who fails when the velocity is hidden
@@ -229,51 +221,123 @@ def check_partial_prediction(predicted, reason, outcome=None) -> bool:
                   "against what each agent observes", hints[letter])
 
 
-# ------------------------------------------------------------------ exercise C: reading the probe
-PROBE_STATEMENTS = {
-    "carried": "HA3C's state features z^s carry the hidden velocity: a linear read-out finds it on held-out episodes",
-    "history_partial": "HA3C's N = 8 history numbers hold only part of the hidden velocity",
-    "learnt": "training taught HA3C's history branch to compute the velocity",
-    "used": "HA3C's actor uses the velocity it reads from these features",
+# ------------------------------------------------------------------ exercise C: predict the probe of other encoders
+# Each encoder is untrained (seed 0, the small budget) and reads the notebook's windows: its last k rows.
+PROBE_ENCODERS = {
+    "copy_aug": dict(preset="copy_aug"),
+    "concat_aug, k = 2": dict(preset="concat_aug", k=2),
+    "ha3c_lstm": dict(preset="ha3c_lstm"),
 }
-LEARNT_MARGIN = 0.1
+READS, DOES_NOT = "reads it", "does not"
+READS_ABOVE, DOES_NOT_BELOW = 0.9, 0.5
 
 
-def probe_truths(r2: dict) -> dict:
-    """What the probe shows, from its measured R^2: r2 has "ha3c" (trained HA3C's z^s) and "ha3c_untrained"
-    (the same agent before training)."""
-    return {"carried": "shown" if r2["ha3c"] > 0.5 else "not shown",
-            "history_partial": "not shown",                   # a linear read-out bounds what is there from below
-            "learnt": "shown" if r2["ha3c"] - r2["ha3c_untrained"] > LEARNT_MARGIN else "not shown",
-            "used": "not shown"}                              # a read-out says what is there, not what is used
+def probe_r2(features, velocity, episodes, lam: float = 1.0) -> float:
+    """The probe of Part 4: ridge regression (penalty lam, intercept unpenalised) on standardised features,
+    fitted on the even episodes, R^2 on the odd ones.  features (n, m), velocity (n,), episodes (n,)."""
+    import numpy as np
+    X, y, ep = np.asarray(features, np.float64), np.asarray(velocity, np.float64), np.asarray(episodes)
+    fit, held = ep % 2 == 0, ep % 2 == 1
+    X = (X - X[fit].mean(0)) / (X[fit].std(0) + 1e-8)
+    X = np.c_[X, np.ones(len(X))]                                 # (n, m + 1): the intercept's column
+    reg = lam * np.eye(X.shape[1])
+    reg[-1, -1] = 0
+    w = np.linalg.solve(X[fit].T @ X[fit] + reg, X[fit].T @ y[fit])
+    pred = X[held] @ w
+    return float(1 - ((y[held] - pred) ** 2).sum() / ((y[held] - y[held].mean()) ** 2).sum())
 
 
-def check_probe_reading(answers, r2) -> bool:
-    """Notebook 03b, exercise C: answers = {statement: "shown" or "not shown"} for each of
-    PROBE_STATEMENTS, judged from the measured R^2 values `r2` (see probe_truths)."""
-    if unanswered(answers):
+def probe_rollout(agent=None, env_id: str = "Pendulum-v1-P", episodes: int = 20, noise: float = 0.5, seed: int = 0):
+    """The probe's data (Part 4): `episodes` episodes of agent's policy plus Gaussian noise (an untrained ha3c agent
+    when None), each state's window of the agent's k observations (full windows only, t >= k) with the simulator's
+    hidden theta_dot and theta.  Returns (windows (n, k, d), theta_dot (n,), episode (n,), theta (n,), in [-pi, pi))."""
+    import numpy as np
+    import torch
+    from ...config import make_config
+    from ...envs import ActionScaler, make_env
+    from ...families import build_agent
+    from ...history import RollingWindow
+    env = make_env(env_id)
+    if agent is None:
+        agent = build_agent(env.observation_space.shape[0], 1, make_config("ha3c", env_id=env_id, small=True), seed=0)
+    k, scaler = agent.cfg.window, ActionScaler(env.action_space)
+    win, rng = RollingWindow(k, env.observation_space.shape[0]), np.random.default_rng(seed)
+    W, V, TH, EP = [], [], [], []
+    for ep in range(episodes):
+        o, _ = env.reset(seed=1000 + ep)
+        w = win.reset(o)
+        for t in range(200):
+            theta, theta_dot = env.unwrapped.state                  # the simulator's state: theta_dot is hidden
+            if t >= k:
+                W.append(w.clone()); V.append(theta_dot); TH.append(theta); EP.append(ep)    # noqa: E702
+            a = np.clip(agent.act(w) + rng.normal(0, noise, agent.action_dim), -1, 1)
+            o, *_ = env.step(scaler.to_env(a))
+            w = win.push(o)
+    theta = (np.array(TH) + np.pi) % (2 * np.pi) - np.pi
+    return torch.stack(W), np.array(V), np.array(EP), theta          # windows: (n, k, d)
+
+
+def probe_other_encoders(windows, velocity, episodes, env_id: str = "Pendulum-v1-P") -> dict:
+    """{name: R^2} of the probe on each PROBE_ENCODERS encoder, untrained; windows (n, k, d) as in Part 4."""
+    import torch
+    from ...config import make_config
+    from ...families import build_agent
+    out = {}
+    for name, spec in PROBE_ENCODERS.items():
+        spec = dict(spec)
+        cfg = make_config(spec.pop("preset"), env_id=env_id, small=True, **spec)
+        agent = build_agent(windows.shape[-1], 1, cfg, seed=0)
+        with torch.no_grad():
+            out[name] = probe_r2(agent.fixed_encoder.zs(windows[:, -cfg.window:]), velocity, episodes)
+    return out
+
+
+def check_probe_prediction(predicted, windows, velocity, episodes) -> bool:
+    """Notebook 03b, exercise C: predicted = {encoder: "reads it" or "does not"} for each of PROBE_ENCODERS: will
+    a linear read-out of its untrained z^s give the hidden velocity on held-out episodes (R^2 above READS_ABOVE), or
+    not (below DOES_NOT_BELOW)?  Verified by running the probe on the notebook's windows."""
+    if unanswered(predicted):
         return not_yet(NOT_ANSWERED)
-    if not isinstance(answers, dict) or set(answers) != set(PROBE_STATEMENTS):
-        return not_yet(f"answers is a dict with the keys {', '.join(PROBE_STATEMENTS)}")
-    words = {k: str(v).strip().lower() for k, v in answers.items()}
-    if any(w in ("?", "...", "") for w in words.values()):
+    if not isinstance(predicted, dict) or set(predicted) != set(PROBE_ENCODERS):
+        return not_yet(f"predicted is a dict with the keys {', '.join(repr(k) for k in PROBE_ENCODERS)}")
+    words = {k: str(v).strip().lower() for k, v in predicted.items()}
+    if any(unanswered(w) for w in words.values()):
         return not_yet(NOT_ANSWERED)
-    if any(w not in ("shown", "not shown") for w in words.values()):
-        return not_yet('each answer is "shown" or "not shown"')
-    truth = probe_truths(r2)
-    wrong = [k for k in PROBE_STATEMENTS if words[k] != truth[k]]
+    if any(w not in (READS, DOES_NOT) for w in words.values()):
+        return not_yet(f'each prediction is "{READS}" or "{DOES_NOT}"')
+    r2 = probe_other_encoders(windows, velocity, episodes)
+    measured = {k: READS if v > READS_ABOVE else DOES_NOT if v < DOES_NOT_BELOW else "in between"
+                for k, v in r2.items()}
+    shown = ", ".join(f"{k} {v:.2f}" for k, v in r2.items())
+    wrong = [k for k in PROBE_ENCODERS if words[k] != measured[k]]
     if not wrong:
-        return correct("all four")
-    hints = {"carried": "compare the read-out's R^2 from HA3C's z^s with 0 (no better than the mean) and 1 (exact)",
-             "history_partial": "a linear probe finds what a linear read-out can decode; the raw window determines "
-                                "theta_dot through (theta_t - theta_(t-1)) / dt, yet what R^2 does its linear read-out get?",
-             "learnt": "compare the trained agent's R^2 with the untrained agent's: what would training have added?",
-             "used": "a read-out says what the features hold; would the actor's actions change if that direction "
-                     "were removed? The probe did not test that"}
+        return correct(f"the probe measured R^2: {shown}")
+    hints = {"copy_aug": ("which rows of the window reach copy_aug's CNN?",
+                          "copy_aug's branch gets s_t copied k - 1 times: is its z^s a function of more than "
+                          "(cos theta, sin theta)?"),
+             "concat_aug, k = 2": ("how many frames does a velocity need?",
+                                   "two frames hold the angle difference of one step; do random features of them "
+                                   "make it linearly decodable, as the CNN's did for HA3C before training?"),
+             "ha3c_lstm": ("the LSTM reads the same k - 1 past states as HA3C's CNN",
+                           "an untrained CNN already gave a read-out near 1: what does an untrained LSTM over the "
+                           "same past states lack, if anything?")}
     k = wrong[0]
-    return graded(f"probe_reading/{k}", f"{len(wrong)} of the 4 statements judged otherwise than the measurements "
-                  "say: reread the table of R^2 values", hints[k])
+    return graded(f"probe_prediction/{k}", f"the probe disagrees for {len(wrong)} of the {len(PROBE_ENCODERS)} "
+                  f"encoders (measured R^2: {shown}); start with {k}: {hints[k][0]}",
+                  f"the probe disagrees for {len(wrong)} of the {len(PROBE_ENCODERS)} encoders (measured R^2: "
+                  f"{shown}); {k}: {hints[k][1]}")
 
 
 # The checkers of this notebook, in the order its exercises come: the tests run the solutions through them.
-CHECKERS = (check_td3_target, check_partial_prediction, check_probe_reading)
+CHECKERS = (check_two_frame_observation, check_partial_prediction, check_probe_prediction)
+
+
+if __name__ == "__main__":
+    # The measurement behind exercise A's threshold (data/exercises/two_frames.json was written by it).
+    import json
+    import sys
+    out = {"command": "python -m ha3c_teach.course.exercises.nb03b", "env": TWO_FRAMES_ENV,
+           "steps": TWO_FRAMES_STEPS, "config": TWO_FRAMES_CONFIG, "threshold": TWO_FRAMES_THRESHOLD,
+           "final_return_per_seed": two_frames_calibration()}
+    json.dump(out, sys.stdout, indent=1)
+

@@ -66,43 +66,78 @@ def check_episode_end_targets(answer: dict, gamma: float = 0.99) -> bool:
                   "discounted, masked Q'")
 
 
-def check_running_hours(fn) -> bool:
-    """Notebook 07, exercise B: fn(t_update, t_act, t_eval, t_env, start_steps, eval_freq,
-    eval_episodes, T) -> hours of 1M steps, compared with running_time.hours on made-up parts.
-    Calling running_time.hours itself is refused."""
+def steps_within_truth(budget_h, t_update, t_act, t_eval, t_env, start_steps, eval_freq, eval_episodes, T,
+                       acting: bool = True) -> int:
+    """The largest number of environment steps S whose run, as running_time.hours adds it up, fits in budget_h
+    hours (0 when not even step 0's evaluation fits): a bisection on the sum, which grows with S.  acting=False
+    leaves out the run's own env steps and exploring actions (a mistake the checker recognises)."""
     from ...lab.running_time import hours
-    if _names(fn) & {"hours", "running_time"}:
-        return not_yet("write the sum yourself, without calling running_time.hours")
-    cases = [(0.02, 0.001, 0.0005, 0.0004, 25_000, 5_000, 10, 1000),
-             (0.005, 0.002, 0.001, 0.003, 10_000, 10_000, 5, 500),
-             (0.1, 0.0, 0.0, 0.0, 500_000, 1_000_000, 1, 1000),         # updates alone, after a long warm-up
-             (0.0, 0.0, 0.001, 0.0, 10_000, 250_000, 3, 100),           # evaluation's acting alone
-             (0.0, 0.0, 0.0, 0.001, 10_000, 250_000, 3, 100)]           # env steps alone: training's and evaluation's
+
+    def cost(S):
+        own = 0.0 if acting else S * (t_env + t_act) / 3600
+        return hours(t_update, t_act, t_eval, t_env, start_steps, eval_freq, eval_episodes, T, steps=S) - own
+    if cost(0) > budget_h:
+        return 0
+    lo, hi = 0, 1
+    while cost(hi) <= budget_h:
+        lo, hi = hi, hi * 2
+    while hi - lo > 1:                                   # cost(lo) <= budget < cost(hi)
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if cost(mid) <= budget_h else (lo, mid)
+    return lo
+
+
+_STEPS_ARGS = ("budget_h", "t_update", "t_act", "t_eval", "t_env", "start_steps", "eval_freq", "eval_episodes", "T")
+# (budget in hours, t_update, t_act, t_eval, t_env, start_steps, eval_freq, eval_episodes, T): each part matters in
+# at least one case, as far as 1% of the answer
+STEPS_CASES = [(24.0, 0.0484, 0.00073, 0.00031, 0.00007, 25_000, 5_000, 10, 1000),    # ha3c's parts on this CPU
+               (24.0, 0.0056, 0.0002, 0.00016, 0.00007, 25_000, 5_000, 10, 1000),     # td3's
+               (1.0, 0.02, 0.001, 0.0005, 0.0004, 100_000, 5_000, 10, 1000),          # the budget ends in the warm-up
+               (2.0, 0.005, 0.0, 0.004, 0.001, 10_000, 1_000, 10, 1000),              # evaluations dominate
+               (5.0, 0.01, 0.003, 0.0, 0.003, 1_000, 5_000, 5, 500)]                   # acting and env steps
+
+
+def check_steps_within(fn, measured=None) -> bool:
+    """Notebook 07, exercise B: fn(budget_h, t_update, t_act, t_eval, t_env, start_steps, eval_freq, eval_episodes,
+    T) -> the number of environment steps a run can take within budget_h hours, the inverse of the bench's sum
+    (steps_within_truth); within 1%.  measured: the shipped running-time measurement (its JSON), for what 24 h buy
+    each preset at its measured parts."""
     try:
-        got = [float(_call(fn, *c)) for c in cases]
+        got = [_call(fn, *c) for c in STEPS_CASES]
+        got = [float(g) for g in got]
     except _Raised as e:
         return not_yet(str(e))
     except (TypeError, ValueError):
-        return not_yet("the function should return a number of hours")
-    truth = [hours(*c) for c in cases]
-    if all(math.isclose(g, t, rel_tol=1e-6) for g, t in zip(got, truth)):
-        return correct(f"all {len(cases)} made-up cases")
-    if all(math.isclose(g, t * 3600, rel_tol=1e-6) for g, t in zip(got, truth)):
-        return graded("hours/seconds", "check your units", "the parts are seconds per step or per update; "
-                      "the answer is in hours")
-    if not math.isclose(got[2], truth[2], rel_tol=1e-6):
-        return graded("hours/updates", "try a case where acting, evaluation and env steps are free: your updates "
-                      "are not counted right", "the agent does not train during its random start steps")
-    if not math.isclose(got[3], truth[3], rel_tol=1e-6):
-        return graded("hours/eval", "your total misses part of the evaluations",
-                      "count the evaluations of a run (is there one before any training?), the episodes of each, "
-                      "and the steps of each episode; each evaluation step costs an env step too")
-    if not math.isclose(got[4], truth[4], rel_tol=1e-6):
-        return graded("hours/env", "try a case where only the environment costs time: your total misses some "
-                      "of its steps", "the env steps are the run's own steps and every step of every evaluation "
-                      "episode")
-    return graded("hours/other", "updates, evaluations and env steps are right; check what every step of the "
-                  "run costs besides", "each of the run's steps is an env step and an action of the exploring policy")
+        return not_yet("the function should return a number of steps")
+    truth = [steps_within_truth(*c) for c in STEPS_CASES]
+    close = [abs(g - t) <= 0.01 * t + 1 for g, t in zip(got, truth)]
+    if all(close):
+        detail = f"{len(truth)} made-up cases"
+        if measured:
+            t_env, T = measured["t_env"], measured["time_limit"]
+            bought = {r["algo"]: steps_within_truth(24.0, r["t_update"], r["t_act"], r.get("t_eval", 0.0), t_env,
+                                                    r["start_steps"], r["eval_freq"], r["eval_episodes"], T)
+                      for r in measured["rows"] if r.get("t_update") is not None and r.get("t_act") is not None}
+            detail += "; 24 h on this CPU buy " + ", ".join(f"{a} {s / 1e6:.2f}M" for a, s in bought.items())
+        return correct(detail)
+    def matches(**changed):          # the answer the sum would give with some of its parts left out
+        acting = changed.pop("acting", True)
+        alt = [steps_within_truth(*(changed.get(n, v) for n, v in zip(_STEPS_ARGS, c)), acting=acting)
+               for c in STEPS_CASES]
+        return all(abs(g - t) <= 0.01 * t + 1 for g, t in zip(got, alt))
+    if matches(eval_episodes=0):
+        return graded("steps/eval", "your runs take more steps than the budget allows: something costs time that "
+                      "your sum leaves out", "count the evaluations too: the one at step 0 and one every eval_freq "
+                      "steps, each of eval_episodes episodes of T steps, each step an env step and an action")
+    if matches(start_steps=0):
+        return graded("steps/warmup", "try a budget that ends before the random start steps are over",
+                      "during the start steps there are no updates: a step costs an env step and an action only")
+    if matches(t_act=0.0) or matches(acting=False):
+        return graded("steps/acting", "try a case where updates and evaluation actions are free",
+                      "every step of the run costs an env step and an exploring action")
+    return graded("steps/other", "check one case by hand: put your S into the sum of the section above and compare "
+                  "with the budget", "the cost grows with S; the answer is the largest S whose cost is within the "
+                  "budget (a bisection on the sum, or the sum solved for S piece by piece)")
 
 
 def check_stacked_linear(fn) -> bool:
@@ -139,4 +174,4 @@ def check_stacked_linear(fn) -> bool:
 
 
 # The checkers of this notebook, in the order its exercises come: the tests run the solutions through them.
-CHECKERS = (check_episode_end_targets, check_running_hours, check_stacked_linear,)
+CHECKERS = (check_episode_end_targets, check_steps_within, check_stacked_linear,)
