@@ -12,8 +12,8 @@ from .common import NOT_ANSWERED, _call, _Raised, correct, graded, not_yet, unan
 # A plain TD3 (the td3 preset, 64-wide networks, the small budget) trains on Pendulum-v1-P through the student's
 # observation; its last evaluation (5 episodes) must beat TWO_FRAMES_THRESHOLD.  Measured with
 # `python -m ha3c_teach.course.exercises.nb03b` (data/exercises/two_frames.json says how): the velocity recovered from
-# two frames, like the full state, ends at -100 to -320 on every seed; the current frame alone, two frames side by
-# side, or the current frame with its change end below -700.
+# two frames ends at -100 to -261 on each of 4 seeds; the current frame alone, two frames side by side, or the
+# current frame with its change end below -730.
 TWO_FRAMES_ENV, TWO_FRAMES_STEPS, TWO_FRAMES_SEED, TWO_FRAMES_THRESHOLD = "Pendulum-v1-P", 12_000, 0, -500.0
 TWO_FRAMES_CONFIG = dict(hidden_dim=64, eval_freq=2_000, eval_episodes=5)
 
@@ -333,11 +333,16 @@ CHECKERS = (check_two_frame_observation, check_partial_prediction, check_probe_p
 
 
 if __name__ == "__main__":
-    # The measurement behind exercise A's threshold (data/exercises/two_frames.json was written by it).
+    # The measurement behind exercise A's threshold: data/exercises/two_frames.json is this command's output.
     import json
     import sys
-    out = {"command": "python -m ha3c_teach.course.exercises.nb03b", "env": TWO_FRAMES_ENV,
+    import time
+    from ...results import git_commit, machine, package_versions
+    t0 = time.perf_counter()
+    finals = two_frames_calibration()
+    out = {"command": "python -m ha3c_teach.course.exercises.nb03b", "env": TWO_FRAMES_ENV, "preset": "td3",
            "steps": TWO_FRAMES_STEPS, "config": TWO_FRAMES_CONFIG, "threshold": TWO_FRAMES_THRESHOLD,
-           "final_return_per_seed": two_frames_calibration()}
+           "final_return_per_seed": finals, "wall_s": round(time.perf_counter() - t0, 1), "commit": git_commit(),
+           "machine": machine(), "versions": package_versions()}
     json.dump(out, sys.stdout, indent=1)
-
+    print()
