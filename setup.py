@@ -10,7 +10,7 @@ from setuptools.command.build_py import build_py
 
 ROOT = Path(__file__).resolve().parent
 # (folder, files to carry): what the notebooks and `ha3c-teach notebooks` read; model and state files never ship.
-SHIPPED = {"data": ("README.md", "*.png", "runs/**/*", "sweeps/**/*", "running_time/*"),
+SHIPPED = {"data": ("README.md", "*.png", "runs/**/*", "sweeps/**/*", "running_time/*", "exercises/*"),
            "sweeps": ("*.json",),
            "notebooks": ("*.ipynb", "solutions/*.py")}
 

@@ -47,6 +47,9 @@ def test_the_wheel_carries_the_course_and_the_command_keeps_edits(installed, han
     assert {f"ha3c_teach/notebooks/{n}" for n in NOTEBOOKS} <= names
     assert "ha3c_teach/data/sweeps/pendulum_partial/spec.json" in names and "ha3c_teach/sweeps/hopper_partial.json" in names
     assert not any(n.endswith(("state.pt", "model.pt")) for n in names)
+    # every file the clone ships in data/ travels with the wheel (the notebooks read them from there)
+    tracked = subprocess.run(["git", "ls-files", "data"], cwd=ROOT, capture_output=True, text=True).stdout.split()
+    assert tracked and not {f"ha3c_teach/{f}" for f in tracked} - names
     assert sorted(p.name for p in handout.glob("*.ipynb")) == NOTEBOOKS and (handout / "README.md").exists()
     assert len(list((handout / "solutions").glob("*.py"))) == len(NOTEBOOKS)
     edited = tmp_path / "edited"
