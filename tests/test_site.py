@@ -304,3 +304,83 @@ def test_navigation_opens_on_a_narrow_screen(site, browser):
         assert not v.errors and not v.outside
     finally:
         v.close()
+
+
+def test_the_cli_reference_fits_the_code_column(built_site):
+    # `--help` is wrapped at the width a code block shows without scrolling (88 characters, as the notebooks' code)
+    text = (HTML / "_generated" / "cli.html").read_text()
+    blocks = re.findall(r"<pre>(.*?)</pre>", text, re.S)
+    assert len(blocks) > 5
+    lines = [html.unescape(re.sub(r"<[^>]+>", "", line)) for b in blocks for line in b.splitlines()]
+    long = [line for line in lines if len(line) > 88]
+    assert not long, long[:5]
+
+
+def _content_pages():
+    skip = ("genindex.html", "search.html", "py-modindex.html", "404.html")
+    return [p for p in _pages() if not p.endswith(skip) and not p.startswith(("_sources", "_images"))]
+
+
+def test_no_page_is_wider_than_a_phone(site, browser):
+    # At 400 px nothing but a code block's own box may scroll sideways: long names, signatures and inline code wrap.
+    v = Visit(browser)
+    try:
+        v.page.set_viewport_size({"width": 400, "height": 800})
+        wide = {}
+        for rel in _content_pages():
+            v.page.goto(site + rel, wait_until="load")
+            width, culprit = v.page.evaluate("""() => {
+                const w = document.documentElement.scrollWidth;
+                let worst = null, right = 0;
+                for (const el of document.querySelectorAll('article *')) {
+                    if (el.closest('pre, .highlight, mjx-container, table, .MathJax')) continue;
+                    const r = el.getBoundingClientRect().right;
+                    if (r > right) { right = r; worst = el.tagName + '.' + el.className + ': '
+                                     + (el.textContent || '').trim().slice(0, 60); }
+                }
+                return [w, right > 401 ? worst : null]; }""")
+            if width > 401 or culprit:
+                wide[rel] = (width, culprit)
+        assert not wide, "\n".join(f"{rel}: {w} px, widest {c}" for rel, (w, c) in list(wide.items())[:12])
+        assert len(_content_pages()) > 50
+    finally:
+        v.close()
+
+
+def test_every_notebook_figure_has_alt_text(built_site):
+    # the description, not the file's path
+    for page in sorted((HTML / "notebooks").glob("0*.html")):
+        imgs = re.findall(r"<img\b[^>]*>", page.read_text())
+        assert imgs, page.name
+        for tag in imgs:
+            alt = re.search(r'\balt="([^"]*)"', tag)
+            src = re.search(r'\bsrc="([^"]*)"', tag)
+            assert alt and len(alt.group(1)) > 20 and alt.group(1) != (src.group(1) if src else None), (page.name, tag[:200])
+
+
+def _luminance(rgb):
+    def channel(c):
+        c = c / 255
+        return c / 12.92 if c <= 0.03928 else ((c + 0.055) / 1.055) ** 2.4
+    r, g, b = (channel(float(x)) for x in rgb)
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
+def _rgb(css):
+    return [float(x) for x in re.findall(r"[\d.]+", css)[:3]]
+
+
+@pytest.mark.parametrize("mode", ["light", "dark"])
+def test_the_solution_heading_reads_at_the_contrast_wcag_asks(site, visit, mode):
+    # WCAG 2 AA: 4.5:1 for text of normal size, in both of the theme's modes
+    visit.page.goto(site + NB01)
+    visit.page.evaluate(f"document.documentElement.dataset.theme = '{mode}'")
+    fg, bg = visit.page.evaluate("""() => {
+        const s = document.querySelector('details.solution > summary');
+        let el = s, bg = 'rgba(0, 0, 0, 0)';
+        while (el && (bg === 'rgba(0, 0, 0, 0)' || bg === 'transparent')) {
+            bg = getComputedStyle(el).backgroundColor; el = el.parentElement; }
+        return [getComputedStyle(s).color, bg]; }""")
+    lighter, darker = sorted((_luminance(_rgb(fg)), _luminance(_rgb(bg))), reverse=True)
+    ratio = (lighter + 0.05) / (darker + 0.05)
+    assert ratio >= 4.5, (mode, fg, bg, round(ratio, 2))

@@ -141,7 +141,7 @@ def plain_docstrings(app, what, name, obj, options, lines) -> None:
 
 # ---------------------------------------------------------------------------------------------- CLI page
 def _help(argv: list[str], root: Path) -> str:
-    env = dict(os.environ, COLUMNS="100", PYTHONPATH=str(root))
+    env = dict(os.environ, COLUMNS="88", PYTHONPATH=str(root))       # the column a code block shows
     res = subprocess.run([sys.executable, "-m", PACKAGE, *argv, "--help"], capture_output=True, text=True,
                          env=env, cwd=root, timeout=300)
     if res.returncode != 0:
