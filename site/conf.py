@@ -57,6 +57,8 @@ autodoc_default_options = {"members": True, "show-inheritance": False}
 html_theme = "sphinx_book_theme"
 html_static_path = ["_static"]
 html_css_files = ["site.css"]
+# Lessons rank before the API entries whose names hold the searched word (the file says why).
+html_search_scorer = str(Path(__file__).resolve().parent / "_static" / "scorer.js")
 html_js_files = ["site.js"]          # the sidebar buttons above each article work on a narrow screen
 html_theme_options = {
     "home_page_in_toc": True,

@@ -182,6 +182,8 @@ def test_search_finds_the_right_page(site, visit, term, page):
     hits = _search(visit, site, term)
     assert hits, f"no search result for {term!r}"
     assert any(urllib.parse.urlsplit(h).path.lstrip("/") == page for h in hits), (term, hits[:10])
+    # the lesson that teaches the concept comes first, before the API entries whose names contain it
+    assert urllib.parse.urlsplit(hits[0]).path.lstrip("/") == page, (term, hits[:5])
     assert not visit.errors and not visit.outside
 
 
