@@ -386,3 +386,24 @@ def test_the_solution_heading_reads_at_the_contrast_wcag_asks(site, visit, mode)
     lighter, darker = sorted((_luminance(_rgb(fg)), _luminance(_rgb(bg))), reverse=True)
     ratio = (lighter + 0.05) / (darker + 0.05)
     assert ratio >= 4.5, (mode, fg, bg, round(ratio, 2))
+
+
+@pytest.mark.parametrize("term", ["target", "window", "encoder"])
+def test_search_snippets_read_as_text(site, visit, term):
+    # no TeX source of a formula, and none of the theme's button labels
+    _search(visit, site, term)
+    visit.page.wait_for_timeout(1500)                       # the snippets arrive after the list
+    snippets = visit.page.eval_on_selector_all("#search-results ul.search li p.context", "els => els.map(e => e.innerText)")
+    assert len(snippets) > 5, snippets
+    bad = [s for s in snippets if re.search(r"\\\(|\\\)|\\\[|\$\$|System Settings|Light Dark", s)]
+    assert not bad, bad[:3]
+
+
+def test_the_page_a_result_opens_highlights_the_word(site, visit):
+    _search(visit, site, "LAP")
+    visit.page.locator("#search-results ul.search li a").first.click()
+    visit.page.wait_for_load_state()
+    assert "04_ha3c_mujoco" in visit.page.url
+    visit.page.wait_for_selector("article span.highlighted", state="attached", timeout=5000)
+    words = visit.page.eval_on_selector_all("article span.highlighted", "els => els.map(e => e.textContent.toLowerCase())")
+    assert words and set(words) == {"lap"}, words[:5]

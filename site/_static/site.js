@@ -11,3 +11,30 @@ document.addEventListener("DOMContentLoaded", function () {
     });
   });
 });
+
+/* Search, read as a reader reads it.  Sphinx takes a result's snippet from the page's whole [role=main], which
+   this theme fills with its buttons ("System Settings Light Dark") and the page's contents list besides the
+   article, and from the TeX source of the formulas.  Keep the article only, and the formulas without their TeX
+   delimiters. */
+document.addEventListener("DOMContentLoaded", function () {
+  // searchtools.js may run after this file: the override waits until every script has run
+  if (typeof Search === "undefined") return;
+  const sphinxHtmlToText = Search.htmlToText;
+  Search.htmlToText = function (htmlString, anchor) {
+    const doc = new DOMParser().parseFromString(htmlString, "text/html");
+    const main = doc.querySelector('[role="main"]'), article = doc.querySelector("article.bd-article");
+    if (main && article) main.replaceChildren(article);
+    doc.querySelectorAll(".math").forEach(function (el) {
+      el.textContent = el.textContent.replace(/\\[()\[\]]|\$\$/g, "").replace(/\\([A-Za-z]+)/g, "$1").trim();
+    });
+    return sphinxHtmlToText(doc.documentElement.outerHTML, anchor);
+  };
+});
+
+/* Sphinx highlights the searched words on the page a result opens only where searchtools.js is absent; this
+   theme loads it on every page.  Highlight them on every page but the search page itself. */
+document.addEventListener("DOMContentLoaded", function () {
+  if (typeof SphinxHighlight !== "undefined" && !location.pathname.endsWith("/search.html")) {
+    SphinxHighlight.highlightSearchWords();
+  }
+});
