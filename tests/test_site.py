@@ -407,3 +407,13 @@ def test_the_page_a_result_opens_highlights_the_word(site, visit):
     visit.page.wait_for_selector("article span.highlighted", state="attached", timeout=5000)
     words = visit.page.eval_on_selector_all("article span.highlighted", "els => els.map(e => e.textContent.toLowerCase())")
     assert words and set(words) == {"lap"}, words[:5]
+
+
+def test_the_decisions_write_their_formulas_as_math(built_site):
+    # s_{k,t}, sigma^F and the rest render through MathJax, not as raw subscripts in the text
+    page = (HTML / "docs" / "decisions.html").read_text()
+    assert page.count('class="math') >= 40
+    body = re.sub(r'<span class="math[^"]*">.*?</span>|<code\b.*?</code>|<pre>.*?</pre>', "", page, flags=re.S)
+    text = html.unescape(re.sub(r"<[^>]+>", "", body))
+    raw = re.findall(r"\S*(?:σ\^|_\{|\^\{)\S*", text)
+    assert not raw, raw[:10]
