@@ -417,3 +417,14 @@ def test_the_decisions_write_their_formulas_as_math(built_site):
     text = html.unescape(re.sub(r"<[^>]+>", "", body))
     raw = re.findall(r"\S*(?:σ\^|_\{|\^\{)\S*", text)
     assert not raw, raw[:10]
+
+
+def test_source_pages_have_titles_of_their_own(built_site):
+    sources = sorted((HTML / "_modules").rglob("*.html"))
+    sources = [p for p in sources if p.name != "index.html" or p.parent != HTML / "_modules"]
+    assert len(sources) > 20
+    titles = {p: re.search(r"<title>(.*?)</title>", p.read_text(), re.S).group(1).strip() for p in sources}
+    api_titles = {re.search(r"<title>(.*?)</title>", p.read_text(), re.S).group(1).strip()
+                  for p in (HTML / "_generated" / "api").glob("*.html")}
+    shared = [t for t in titles.values() if t in api_titles or not html.unescape(t).startswith("Source of ")]
+    assert not shared, shared[:5]

@@ -475,6 +475,14 @@ def hide_test_markers(app, doctree) -> None:
         block.rawsource = kept
 
 
+# ---------------------------------------------------------------------------------------------- source pages
+def source_titles(app, pagename, templatename, context, doctree):
+    """A module's highlighted source (sphinx.ext.viewcode's _modules/ pages) is titled "Source of <module>", so that
+    it does not share its title with the module's API page in the browser tab, the history and search."""
+    if pagename.startswith("_modules/") and pagename != "_modules/index" and context.get("title"):
+        context["title"] = f"Source of {context['title']}"
+
+
 def setup(app):
     app.add_config_value("ha3c_decisions", [], "env")
     app.connect("config-inited", mirror_sources)
@@ -487,4 +495,5 @@ def setup(app):
     app.connect("doctree-read", decision_anchors)
     app.connect("doctree-resolved", link_decisions)
     app.connect("build-finished", link_decisions_in_code)
+    app.connect("html-page-context", source_titles)
     return {"version": "1", "parallel_read_safe": False, "parallel_write_safe": True}
