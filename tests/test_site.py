@@ -428,3 +428,11 @@ def test_source_pages_have_titles_of_their_own(built_site):
                   for p in (HTML / "_generated" / "api").glob("*.html")}
     shared = [t for t in titles.values() if t in api_titles or not html.unescape(t).startswith("Source of ")]
     assert not shared, shared[:5]
+
+
+def test_api_docstrings_render_as_text_not_as_preformatted_blocks(built_site):
+    # the package's plain-text docstrings (|x|, indented formulas) are made reStructuredText at build time
+    plain = {p.name: p.read_text().count("docstring-plain") for p in (HTML / "_generated" / "api").glob("*.html")}
+    assert not {k: v for k, v in plain.items() if v}, plain
+    agent = (HTML / "_generated" / "api" / "ha3c_teach.agent.html").read_text()
+    assert "|delta|" in html.unescape(re.sub(r"<[^>]+>", "", agent)).replace(" ", "")

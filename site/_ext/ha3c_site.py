@@ -132,9 +132,44 @@ def _clean_rst(text: str) -> bool:
     return stream.getvalue() == ""
 
 
+def _as_rst(lines: list[str]) -> list[str]:
+    """The package's plain-text docstrings made reStructuredText without changing what they say: a |x| (an absolute
+    value, reST's substitution syntax) and a lone * keep their characters, and lines indented under a paragraph (a
+    formula, a command, a table) become a literal block after it, shown as written."""
+    out, last, block = [], None, None      # last: (index in out, indent) of the last text line; block: its indent
+    for line in lines:
+        indent = len(line) - len(line.lstrip())
+        if block is not None and line.strip() and indent < block:
+            if out[-1].strip():
+                out.append("")                  # the literal block ends: a blank line before the text goes on
+            block = None
+        if block is not None or not line.strip():
+            out.append(line)
+            continue
+        if last is not None and indent > last[1]:   # indented under a paragraph: a literal block
+            i = last[0]
+            text = out[i].rstrip()
+            out[i] = text[:-1] + "::" if text.endswith(":") else text + " ::"
+            if out[-1].strip():
+                out.append("")
+            out.append(line)
+            block = indent
+            continue
+        parts = re.split(r"(``[^`]*``|`[^`]*`)", line)          # inline literals stay as they are
+        out.append("".join(c if c.startswith("`") else re.sub(r"(?<!\\)([|*])", r"\\\1", c) for c in parts))
+        last = (len(out) - 1, indent)
+    return out
+
+
 def plain_docstrings(app, what, name, obj, options, lines) -> None:
-    """A docstring that is not clean reStructuredText ('|w - phi|', an indented formula) is shown as written."""
-    if lines and not _clean_rst("\n".join(lines)):
+    """Docstrings render as reStructuredText: the package writes them as plain text ('|w - phi|', an indented
+    formula), which _as_rst makes clean; one that is still not clean is shown as written."""
+    if not lines or _clean_rst("\n".join(lines)):
+        return
+    fixed = _as_rst(lines)
+    if _clean_rst("\n".join(fixed)):
+        lines[:] = fixed
+    else:
         lines[:] = [".. code-block:: text", "   :class: docstring-plain", ""] + \
                    [f"   {line}" if line.strip() else "" for line in lines] + [""]
 
