@@ -27,7 +27,7 @@ def encoder_params(d, k, N, C=64, H=256, Z=256):
 # Exercise C.  The colleague counts the real rows of a window as min(ep_pos, k); a state p steps into its episode
 # has p + 1 states of its episode up to and including itself (p before it, and s_t), so the count is
 # min(ep_pos + 1, k).  The bug zeroes s_t itself at every episode's first step and drops the episode's first state
-# from the next k - 1 windows: only the first k windows of each episode are wrong, which is why it still trains.
+# from the next k - 1 windows: only the first k windows of each episode are wrong, and nothing raises an error.
 def fixed_windows(states, ep_pos, idx, k):
     import torch
     out = torch.zeros(len(idx), k, states.shape[1], dtype=states.dtype)          # (B, k, d), zero padding

@@ -102,7 +102,7 @@ def check_encoder_params(fn) -> bool:
 
 
 def colleague_windows(states, ep_pos, idx, k):
-    """Notebook 03, exercise C: a colleague's window builder, with one bug that still trains.  states (n, d) in the
+    """Notebook 03, exercise C: a colleague's window builder, with one bug that raises no error.  states (n, d) in the
     order they were stored (no ring), ep_pos (n,), idx (B,) rows of the current states; returns (B, k, d), oldest
     first, zero rows before the episode's first state."""
     import torch
