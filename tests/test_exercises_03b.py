@@ -87,8 +87,10 @@ TYPICAL = {"obs": lambda p, o: o, "prev": lambda p, o: p, "concat": lambda p, o:
 
 def test_typical_answers_are_recognised():
     pairs = ex._frame_pairs(16)
-    assert {name: ex._two_frames_kind(fn, pairs) for name, fn in TYPICAL.items()} == {n: n for n in TYPICAL}
-    assert ex._two_frames_kind(velocity, pairs) is None
+    def kind(fn):
+        return ex._two_frames_kind([np.asarray(fn(p, o), float).ravel() for p, o, _ in pairs], pairs)
+    assert {name: kind(fn) for name, fn in TYPICAL.items()} == {n: n for n in TYPICAL}
+    assert kind(velocity) is None
 
 
 def test_the_solution_recovers_the_hidden_velocity():

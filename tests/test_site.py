@@ -308,12 +308,21 @@ def test_navigation_opens_on_a_narrow_screen(site, browser):
         v.close()
 
 
+def _text(markup: str) -> str:
+    """What a reader reads of some HTML: the tags dropped, the entities decoded."""
+    return html.unescape(re.sub(r"<[^>]+>", "", markup))
+
+
+def _title(path: Path) -> str:
+    return re.search(r"<title>(.*?)</title>", path.read_text(), re.S).group(1).strip()
+
+
 def test_the_cli_reference_fits_the_code_column(built_site):
     # `--help` is wrapped at the width a code block shows without scrolling (88 characters, as the notebooks' code)
     text = (HTML / "_generated" / "cli.html").read_text()
     blocks = re.findall(r"<pre>(.*?)</pre>", text, re.S)
     assert len(blocks) > 5
-    lines = [html.unescape(re.sub(r"<[^>]+>", "", line)) for b in blocks for line in b.splitlines()]
+    lines = [_text(line) for b in blocks for line in b.splitlines()]
     long = [line for line in lines if len(line) > 88]
     assert not long, long[:5]
 
@@ -414,7 +423,7 @@ def test_the_decisions_write_their_formulas_as_math(built_site):
     page = (HTML / "docs" / "decisions.html").read_text()
     assert page.count('class="math') >= 40
     body = re.sub(r'<span class="math[^"]*">.*?</span>|<code\b.*?</code>|<pre>.*?</pre>', "", page, flags=re.S)
-    text = html.unescape(re.sub(r"<[^>]+>", "", body))
+    text = _text(body)
     raw = re.findall(r"\S*(?:σ\^|_\{|\^\{)\S*", text)
     assert not raw, raw[:10]
 
@@ -423,9 +432,8 @@ def test_source_pages_have_titles_of_their_own(built_site):
     sources = sorted((HTML / "_modules").rglob("*.html"))
     sources = [p for p in sources if p.name != "index.html" or p.parent != HTML / "_modules"]
     assert len(sources) > 20
-    titles = {p: re.search(r"<title>(.*?)</title>", p.read_text(), re.S).group(1).strip() for p in sources}
-    api_titles = {re.search(r"<title>(.*?)</title>", p.read_text(), re.S).group(1).strip()
-                  for p in (HTML / "_generated" / "api").glob("*.html")}
+    titles = {p: _title(p) for p in sources}
+    api_titles = {_title(p) for p in (HTML / "_generated" / "api").glob("*.html")}
     shared = [t for t in titles.values() if t in api_titles or not html.unescape(t).startswith("Source of ")]
     assert not shared, shared[:5]
 
@@ -435,4 +443,4 @@ def test_api_docstrings_render_as_text_not_as_preformatted_blocks(built_site):
     plain = {p.name: p.read_text().count("docstring-plain") for p in (HTML / "_generated" / "api").glob("*.html")}
     assert not {k: v for k, v in plain.items() if v}, plain
     agent = (HTML / "_generated" / "api" / "ha3c_teach.agent.html").read_text()
-    assert "|delta|" in html.unescape(re.sub(r"<[^>]+>", "", agent)).replace(" ", "")
+    assert "|delta|" in _text(agent).replace(" ", "")

@@ -65,13 +65,19 @@ class _Raised(Exception):
     """The student's function raised or returned the placeholder; carries the message to print."""
 
 
-def _call(fn: Callable, *args, **kwargs):
+def _invoke(fn: Callable, *args, **kwargs):
+    """fn(*args, **kwargs) as it returns; a non-function, or an exception it raises, as _Raised."""
     if not callable(fn):
         raise _Raised(f"expected a function (def ...), got {type(fn).__name__}")
     try:
-        out = fn(*args, **kwargs)
+        return fn(*args, **kwargs)
     except Exception as e:                                                          # noqa: BLE001
         raise _Raised(f"your function raised {type(e).__name__}: {e}") from None
+
+
+def _call(fn: Callable, *args, **kwargs):
+    """_invoke, with the skeleton's placeholder output (..., None, "?") as _Raised(NOT_ANSWERED)."""
+    out = _invoke(fn, *args, **kwargs)
     if unanswered(out):
         raise _Raised(NOT_ANSWERED)
     return out

@@ -126,12 +126,6 @@ def _window_cases():
     return cases
 
 
-def _unchanged(fn, cases) -> bool:
-    import torch
-    return all(torch.equal(torch.as_tensor(_call(fn, st.clone(), ep.clone(), torch.arange(len(ep)), k)),
-                           colleague_windows(st, ep, torch.arange(len(ep)), k)) for st, ep, k in cases)
-
-
 def check_window_fix(fn) -> bool:
     """Notebook 03, exercise C: fn(states, ep_pos, idx, k) = colleague_windows with its bug fixed, compared with
     history.gather_windows on every row of buffers of short and long episodes.  Calling gather_windows itself, or
@@ -142,16 +136,16 @@ def check_window_fix(fn) -> bool:
         return not_yet("fix the colleague's loop yourself, without calling the package's gather_windows")
     cases = _window_cases()
     try:
-        if _unchanged(fn, cases):
+        outs = [torch.as_tensor(_call(fn, st.clone(), ep.clone(), torch.arange(len(ep)), k)) for st, ep, k in cases]
+        if all(torch.equal(got, colleague_windows(st, ep, torch.arange(len(ep)), k))
+               for got, (st, ep, k) in zip(outs, cases)):
             return graded("windows/unchanged", "that is still the colleague's function: build the windows of a tiny "
                           "buffer by hand (two episodes of 3 states, k = 3) and compare",
                           "count, for states at ep_pos = 0, 1 and 2, how many real states each window should hold, "
                           "and compare with the colleague's n")
         wrong_rows = []
-        for states, ep_pos, k in cases:
-            idx = torch.arange(len(ep_pos))
-            got = torch.as_tensor(_call(fn, states.clone(), ep_pos.clone(), idx, k))
-            truth = gather_windows(states, ep_pos, idx, k)
+        for got, (states, ep_pos, k) in zip(outs, cases):
+            truth = gather_windows(states, ep_pos, torch.arange(len(ep_pos)), k)
             if got.shape != truth.shape:
                 return not_yet(f"return the windows as a (B, k, d) tensor, here {tuple(truth.shape)}; got "
                                f"{tuple(got.shape)}")

@@ -75,10 +75,9 @@ def _frame_pairs(n: int = 64):
     return out
 
 
-def _two_frames_kind(fn, pairs) -> str | None:
-    """Which typical answer fn gives, from its outputs on `pairs`: "obs", "prev", "concat", "diff" or None."""
+def _two_frames_kind(outs, pairs) -> str | None:
+    """Which typical answer gave `outs`, a function's outputs on `pairs`: "obs", "prev", "concat", "diff" or None."""
     import numpy as np
-    outs = [np.asarray(fn(p.copy(), o.copy()), np.float64).ravel() for p, o, _ in pairs]
     same = lambda ref: all(len(x) == len(r) and np.allclose(x, r, atol=1e-5) for x, r in zip(outs, ref))  # noqa: E731
     kinds = {"obs": [o for _, o, _ in pairs], "prev": [p for p, _, _ in pairs],
              "concat": [np.r_[p, o] for p, o, _ in pairs], "concat_rev": [np.r_[o, p] for p, o, _ in pairs],
@@ -106,7 +105,7 @@ def check_two_frame_observation(fn) -> bool:
         return not_yet("return a vector of the same length (1 to 32 numbers) for every pair of observations")
     if not all(np.isfinite(x).all() for x in outs):
         return not_yet("your observation holds NaN or inf on some pairs of observations")
-    kind = _two_frames_kind(fn, pairs)
+    kind = _two_frames_kind(outs, pairs)
     evaluations = train_on_two_frames(fn)
     final = evaluations[-1]["return_mean"]
     where = f"{final:.0f} after {TWO_FRAMES_STEPS:,d} steps, against {TWO_FRAMES_THRESHOLD:.0f} to pass"

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .common import _as_int, _call, _names, _Raised, correct, graded, not_yet, unanswered, NOT_ANSWERED
+from .common import _as_int, _call, _invoke, _names, _Raised, correct, graded, not_yet, unanswered, NOT_ANSWERED
 
 
 def _bootstrap_share(rewards, threshold, n_boot=20000, seed=12345):
@@ -101,13 +101,8 @@ def check_seeds_needed(fn, a=None, b=None) -> bool:
         cases.insert(0, (np.asarray(a, float), np.asarray(b, float)))
     if _names(fn) & {"difference_ci", "ttest_ind", "seeds_needed_truth"}:
         return not_yet("count it yourself, without plots.difference_ci, scipy's t-test or the checker's function")
-    def call(x, y):                              # None is an answer here (no n will do), so not _call's guard
-        if not callable(fn):
-            raise _Raised(f"expected a function (def ...), got {type(fn).__name__}")
-        try:
-            out = fn(x.copy(), y.copy())
-        except Exception as e:                                                      # noqa: BLE001
-            raise _Raised(f"your function raised {type(e).__name__}: {e}") from None
+    def call(x, y):                              # None is an answer here (no n will do): only ... is unanswered
+        out = _invoke(fn, x.copy(), y.copy())
         if out is Ellipsis:
             raise _Raised(NOT_ANSWERED)
         return out
@@ -157,14 +152,16 @@ def check_seeds_needed(fn, a=None, b=None) -> bool:
 NEIGHBOURS_K = 15
 
 
-def neighbours_kept_truth(X, Y, k: int = NEIGHBOURS_K) -> float:
+def neighbours_kept_truth(X, Y, k: int = NEIGHBOURS_K, with_self: bool = False) -> float:
     """The mean, over the points, of the share of each point's k nearest neighbours in X (Euclidean, the point
-    itself left out) that are also among its k nearest neighbours in Y."""
+    itself left out) that are also among its k nearest neighbours in Y.  with_self=True counts each point among its
+    own neighbours, k + 1 of them (a mistake the checker recognises)."""
     from sklearn.neighbors import NearestNeighbors
-    def knn(Z):
-        return NearestNeighbors(n_neighbors=k + 1).fit(Z).kneighbors(Z, return_distance=False)[:, 1:]
+    def knn(Z):                                  # (n, k + 1): each point itself first, then its k nearest others
+        near = NearestNeighbors(n_neighbors=k + 1).fit(Z).kneighbors(Z, return_distance=False)
+        return near if with_self else near[:, 1:]
     nx, ny = knn(np.asarray(X, float)), knn(np.asarray(Y, float))
-    return float(np.mean([len(set(u) & set(v)) / k for u, v in zip(nx, ny)]))
+    return float(np.mean([len(set(u) & set(v)) / len(u) for u, v in zip(nx, ny)]))
 
 
 def pca_map(X) -> np.ndarray:
@@ -197,9 +194,7 @@ def check_neighbours_kept(fn, prediction, X=None, Y=None) -> bool:
         return not_yet("return one number, the mean share (between 0 and 1)")
     truth = [neighbours_kept_truth(x, y, k) for x, y, k in cases]
     if not all(abs(g - t) <= 2e-3 for g, t in zip(got, truth)):
-        with_self = [float(np.mean([len(set(u) & set(v)) / (k + 1) for u, v in zip(
-            *(np.argsort(((z[:, None] - z[None]) ** 2).sum(-1), 1)[:, :k + 1] for z in (x, y)))]))
-            for x, y, k in cases[-2:]]
+        with_self = [neighbours_kept_truth(x, y, k, with_self=True) for x, y, k in cases[-2:]]
         if all(abs(g - t) <= 2e-3 for g, t in zip(got[-2:], with_self)):
             return graded("neighbours/self", "check whether each point counts as its own neighbour",
                           "a point is always its own nearest neighbour, in X and in Y alike: leave it out")

@@ -109,9 +109,10 @@ def check_steps_within(fn, measured=None) -> bool:
         return not_yet(str(e))
     except (TypeError, ValueError):
         return not_yet("the function should return a number of steps")
+    def near(answers):                   # within 1% (and a step) of each case's answer
+        return all(abs(g - t) <= 0.01 * t + 1 for g, t in zip(got, answers))
     truth = [steps_within_truth(*c) for c in STEPS_CASES]
-    close = [abs(g - t) <= 0.01 * t + 1 for g, t in zip(got, truth)]
-    if all(close):
+    if near(truth):
         detail = f"{len(truth)} made-up cases"
         if measured:
             t_env, T = measured["t_env"], measured["time_limit"]
@@ -122,9 +123,8 @@ def check_steps_within(fn, measured=None) -> bool:
         return correct(detail)
     def matches(**changed):          # the answer the sum would give with some of its parts left out
         acting = changed.pop("acting", True)
-        alt = [steps_within_truth(*(changed.get(n, v) for n, v in zip(_STEPS_ARGS, c)), acting=acting)
-               for c in STEPS_CASES]
-        return all(abs(g - t) <= 0.01 * t + 1 for g, t in zip(got, alt))
+        return near([steps_within_truth(*(changed.get(n, v) for n, v in zip(_STEPS_ARGS, c)), acting=acting)
+                     for c in STEPS_CASES])
     if matches(eval_episodes=0):
         return graded("steps/eval", "your runs take more steps than the budget allows: something costs time that "
                       "your sum leaves out", "count the evaluations too: the one at step 0 and one every eval_freq "
