@@ -136,3 +136,62 @@ def test_intervals_over_few_seeds_hold_their_level_and_the_table_says_which(tmp_
     g = next(g for g in summary["groups"] if g["algorithm"] == "x")
     m, half = report.mean_ci(np.array([r["evaluations"]["return_mean"][-1] for r in runs if r["info"]["preset"] == "x"]))
     assert g["mean_t"]["low"] == pytest.approx(m - half) and g["mean_t"]["method"] == "Student t"
+
+
+def _fieller_by_grid(agent, memoryless, full, level=0.95):
+    """The plain reference: every theta on a fine grid with (a - theta b)^2 <= t^2 Var(a - theta b), at
+    normalised_score's degrees of freedom."""
+    from scipy import stats
+    x = [np.asarray(v, float) for v in (agent, memoryless, full)]
+    (mA, mM, mF), (vA, vM, vF) = [v.mean() for v in x], [v.var(ddof=1) / len(v) for v in x]
+    dof = report.normalised_score(agent, memoryless, full, level)["dof"]
+    t2 = stats.t.ppf(0.5 + level / 2, dof) ** 2
+    theta = np.linspace(-5, 5, 2_000_001)
+    var = vA + theta**2 * vF + (1 - theta) ** 2 * vM                      # Var(mA - theta mF - (1 - theta) mM)
+    inside = theta[((mA - mM) - theta * (mF - mM)) ** 2 <= t2 * var]
+    return 100 * inside.min(), 100 * inside.max()
+
+
+def test_normalised_score_is_fieller_and_holds_its_level_at_five_seeds():
+    """The point is 100 (agent - memoryless) / (full - memoryless); the interval equals the set a grid
+    finds; over 3,000 simulated experiments of 5 seeds each it holds the true score about 95% of the
+    time, where the delta method's normal interval on the same draws holds it under 92%."""
+    agent, memoryless, full = [-300, -150, -700, -420, -210], [-1200, -1010, -1350, -1150, -1240], [-150, -210, -130, -90, -170]
+    s = report.normalised_score(agent, memoryless, full)
+    mA, mM, mF = np.mean(agent), np.mean(memoryless), np.mean(full)
+    assert s["point"] == pytest.approx(100 * (mA - mM) / (mF - mM)) and s["bounded"]
+    lo, hi = _fieller_by_grid(agent, memoryless, full)
+    assert s["low"] == pytest.approx(lo, abs=1e-3) and s["high"] == pytest.approx(hi, abs=1e-3)
+    rng = np.random.default_rng(0)
+    true, hits, delta_hits, sims = 100 * 900 / 1050, 0, 0, 3000
+    for _ in range(sims):
+        A, M, F = rng.normal(-300, 300, 5), rng.normal(-1200, 150, 5), rng.normal(-150, 60, 5)
+        r = report.normalised_score(A, M, F)
+        hits += r["low"] <= true <= r["high"]
+        a, b = A.mean() - M.mean(), F.mean() - M.mean()
+        vA, vM, vF = A.var(ddof=1) / 5, M.var(ddof=1) / 5, F.var(ddof=1) / 5
+        th = a / b
+        half = 1.96 * np.sqrt(vA + vM - 2 * th * vM + th**2 * (vF + vM)) / abs(b)
+        delta_hits += abs(100 * th - true) <= 100 * half
+    assert 0.93 < hits / sims < 0.97 and delta_hits / sims < 0.92
+
+
+def test_normalised_score_is_unbounded_when_the_full_state_is_not_clearly_better(tmp_path, capsys):
+    """A full-state run within noise of the memoryless one leaves the ratio unbounded: no interval, and
+    the report's table says why; a bad --normalise is one line."""
+    s = report.normalised_score([300, 500, 400], [250, 450, 300], [400, 200, 500])
+    assert not s["bounded"] and np.isnan(s["low"]) and np.isnan(s["high"])
+    with pytest.raises(ValueError, match="at least 2 seeds"):
+        report.normalised_score([1.0], [0.0, 1.0], [2.0, 3.0])
+    root = tmp_path / "runs"
+    for seed, (x, m, f) in enumerate([(-300, -1200, -150), (-200, -1100, -140), (-500, -1300, -170)]):
+        _fake_run(root, f"h{seed}", "ha3c", seed, [-1500, x], env="Pendulum-v1-P")
+        _fake_run(root, f"m{seed}", "no_aug", seed, [-1500, m], env="Pendulum-v1-P")
+        _fake_run(root, f"f{seed}", "no_aug", seed, [-1500, f], env="Pendulum-v1")
+    assert main(["report", str(root), "--no-figures", "--normalise", "Pendulum-v1-P/no_aug,Pendulum-v1/no_aug"]) == 0
+    out = capsys.readouterr().out
+    want = report.normalised_score([-300, -200, -500], [-1200, -1100, -1300], [-150, -140, -170])
+    assert f"Pendulum-v1-P ha3c: {want['point']:.1f} [{want['low']:.1f}, {want['high']:.1f}]" in out
+    assert main(["report", str(root), "--no-figures", "--normalise", "Pendulum-v1-P/nosuch,Pendulum-v1/no_aug"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no runs of nosuch on Pendulum-v1-P" in err[0]

@@ -9,11 +9,12 @@ Per algorithm and task (env):
     bootstrap confidence intervals (Agarwal et al., 2021, "Deep RL at the Edge of the
     Statistical Precipice");
   * the probability of improvement P(X > Y) between two algorithms, with its CI;
-  * performance profiles (the fraction of runs scoring above each threshold tau).
+  * performance profiles (the fraction of runs scoring above each threshold tau);
+  * with --normalise, the normalised score of a partially observed task (D39).
 
 The notebooks import the functions below (`interval_estimates`,
 `probability_of_improvement`, `performance_profiles`, and the Student-t / Welch intervals
-`mean_ci`, `difference_ci`) rather than computing intervals themselves (docs/decisions.md D30).
+`mean_ci`, `difference_ci`, and Fieller's for `normalised_score`) rather than computing intervals themselves (docs/decisions.md D30).
 rliable is the optional extra `stats` (``pip install 'ha3c_teach[stats]'``).
 """
 from __future__ import annotations
@@ -73,6 +74,41 @@ def difference_ci(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> tuple[fl
     half = stats.t.ppf(0.5 + level / 2, dof) * np.sqrt(va + vb)
     diff = a.mean() - b.mean()
     return float(diff), float(diff - half), float(diff + half)
+
+
+def normalised_score(agent, memoryless, full, level: float = 0.95) -> dict:
+    """The POMDP literature's normalised score (Char & Schneider, 2023, GPIDE), in percent:
+
+        100 * (mean(agent) - mean(memoryless)) / (mean(full) - mean(memoryless))
+
+    0 is the memoryless agent on the hidden-state task, 100 the agent given the full state.  Its interval
+    is Fieller's for a ratio of two differences of independent means (the memoryless mean is in both,
+    hence their covariance): every theta with (a - theta b)^2 <= t^2 Var(a - theta b), a and b the two
+    differences, t Student's with Welch-Satterthwaite degrees of freedom for a - theta_hat b.  It keeps
+    its level at 5 seeds, where a delta-method interval is too narrow.  When the denominator is not
+    clearly away from 0 (the full-state run does not beat the memoryless one beyond its noise) the set
+    is unbounded: "bounded" is False and low, high are nan (docs/decisions.md D39)."""
+    from scipy import stats
+    groups = [np.asarray(x, float) for x in (agent, memoryless, full)]
+    if min(len(x) for x in groups) < 2:
+        raise ValueError("normalised_score needs at least 2 seeds in each of agent, memoryless and full")
+    (mA, mM, mF), (vA, vM, vF) = ([x.mean() for x in groups], [x.var(ddof=1) / len(x) for x in groups])
+    a, b = mA - mM, mF - mM
+    point = a / b if b != 0 else float("nan")
+    if b != 0:                                  # Welch-Satterthwaite for a - point*b = mA - point*mF - (1-point)*mM
+        terms = [vA, point**2 * vF, (1 - point) ** 2 * vM]
+        dof = sum(terms) ** 2 / sum(t**2 / (len(x) - 1) for t, x in zip(terms, (groups[0], groups[2], groups[1])))
+    else:
+        dof = min(len(x) for x in groups) - 1
+    t2 = stats.t.ppf(0.5 + level / 2, dof) ** 2
+    # (a - theta b)^2 <= t2 (Va - 2 theta Cab + theta^2 Vb):  A theta^2 - 2 B theta + C <= 0
+    A, B, C = b**2 - t2 * (vF + vM), a * b - t2 * vM, a**2 - t2 * (vA + vM)
+    out = {"point": 100 * float(point), "low": float("nan"), "high": float("nan"), "bounded": False,
+           "dof": float(dof), "n": [len(x) for x in groups], "method": "Fieller (Welch-Satterthwaite df)"}
+    if A > 0:                                   # the denominator is away from 0 at this level: a bounded interval
+        root = np.sqrt(max(B**2 - A * C, 0.0))
+        out.update(low=100 * float((B - root) / A), high=100 * float((B + root) / A), bounded=True)
+    return out
 
 
 # --------------------------------------------------------------- rliable
@@ -218,8 +254,10 @@ def collect(runs: list[dict], step: int | None = None) -> dict:
 
 
 def summarize(runs: list[dict], step: int | None = None, score: str = "final", compare=None, reps: int = DEFAULT_REPS,
-              level: float = 0.95, seed: int = 0, profile_taus: int = 41) -> dict:
-    """Everything `report` prints, as one JSON-able dict."""
+              level: float = 0.95, seed: int = 0, profile_taus: int = 41, normalise=None) -> dict:
+    """Everything `report` prints, as one JSON-able dict.  normalise: ((env, algorithm) of the memoryless
+    run, (env, algorithm) of the full-state run): every other algorithm on the memoryless run's env gets
+    its `normalised_score`."""
     if score not in ("final", "best"):
         raise ValueError(f"--score {score!r} must be final or best")
     groups = collect(runs, step)
@@ -248,7 +286,21 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
             taus=np.linspace(min(groups[(env, a)][score].min() for a in algos),
                              max(groups[(env, a)][score].max() for a in algos), profile_taus),
             reps=reps, level=level, seed=seed)
+    summary["normalised_scores"] = normalised_scores(groups, normalise, score, level) if normalise else []
     return summary
+
+
+def normalised_scores(groups: dict, normalise, score: str = "final", level: float = 0.95) -> list[dict]:
+    """`normalised_score` of every algorithm on the memoryless run's env, against the two reference runs;
+    groups is `collect`'s result."""
+    memoryless, full = (tuple(x) for x in normalise)
+    for key in (memoryless, full):
+        if key not in groups:
+            raise ValueError(f"--normalise: no runs of {key[1]} on {key[0]}; the runs are "
+                             + ", ".join(f"{e}/{a}" for e, a in sorted(groups)))
+    return [{"env": env, "algorithm": algo, "memoryless": "/".join(memoryless), "full": "/".join(full),
+             **normalised_score(g[score], groups[memoryless][score], groups[full][score], level)}
+            for (env, algo), g in groups.items() if env == memoryless[0] and (env, algo) != memoryless]
 
 
 def _t_interval(x, level: float) -> dict:
@@ -293,6 +345,14 @@ def format_table(summary: dict) -> str:
             d = p["welch_difference"]
             lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]; "
                          f"mean difference {d['point']:.1f} [{d['low']:.1f}, {d['high']:.1f}] (Welch)")
+    if summary.get("normalised_scores"):
+        n0 = summary["normalised_scores"][0]
+        lines.append(f"normalised {s} score, 100 (agent - {n0['memoryless']}) / ({n0['full']} - {n0['memoryless']}) "
+                     f"({pct} Fieller CI):")
+        for n in summary["normalised_scores"]:
+            ci = (f"[{n['low']:.1f}, {n['high']:.1f}]" if n["bounded"] else
+                  "[unbounded: the full-state run is not clearly above the memoryless one]")
+            lines.append(f"  {n['env']} {n['algorithm']}: {n['point']:.1f} {ci}")
     for g in summary["groups"]:
         if g["excluded_short_runs"]:
             lines.append(f"note: {g['env']} {g['algorithm']}: {len(g['excluded_short_runs'])} run(s) stop before step "
@@ -371,6 +431,10 @@ def add_parser(sub) -> None:
                         "to the step) or best (the highest evaluation up to it)")
     r.add_argument("--compare", action="append", default=[], metavar="X,Y",
                    help="a pair for P(X > Y) (repeatable; default: every pair, where an env has at most 5 algorithms)")
+    r.add_argument("--normalise", default=None, metavar="ENV/ALGO,ENV/ALGO",
+                   help="the memoryless and the full-state run, e.g. Pendulum-v1-P/no_aug,Pendulum-v1/no_aug: every "
+                        "other algorithm on the first env gets the normalised score 100 (x - memoryless) / (full - "
+                        "memoryless) with a Fieller interval")
     r.add_argument("--reps", type=int, default=DEFAULT_REPS, help=f"bootstrap resamples (default {DEFAULT_REPS})")
     r.add_argument("--level", type=float, default=0.95, help="confidence level (default 0.95)")
     r.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
@@ -395,13 +459,20 @@ def cmd_report(args) -> int:
         if len(parts) != 2 or not all(parts):
             raise ValueError(f"--compare {item}: give two algorithms as X,Y (labels as the table prints them)")
         compare.append(tuple(parts))
+    normalise = None
+    if args.normalise:
+        parts = [p.strip().rsplit("/", 1) for p in args.normalise.split(",")]
+        if len(parts) != 2 or not all(len(p) == 2 and all(p) for p in parts):
+            raise ValueError(f"--normalise {args.normalise}: give the memoryless and the full-state run as "
+                             "ENV/ALGO,ENV/ALGO, e.g. Pendulum-v1-P/no_aug,Pendulum-v1/no_aug")
+        normalise = [tuple(p) for p in parts]
     runs = load_runs(args.runs)
     labels = {a for _, a in collect(runs, args.step)}
     missing = sorted({a for pair in compare for a in pair} - labels)
     if missing:
         raise ValueError(f"--compare: no runs labelled {missing[0]!r}; the labels are {', '.join(sorted(labels))}")
     summary = summarize(runs, step=args.step, score=args.score, compare=compare, reps=args.reps, level=args.level,
-                        seed=args.seed)
+                        seed=args.seed, normalise=normalise)
     if not args.no_figures:
         summary["figures"] = write_figures(summary, args.figures)
     if args.json:
