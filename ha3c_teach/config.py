@@ -61,7 +61,7 @@ class Config:
     # alpha_ent, the entropy coefficient (SAC's "temperature"), is not LAP's alpha above.
     entropy_coef_init: float = field(default=1.0, metadata={"help": "alpha_ent at the start; log alpha_ent is learnt (SAC's automatic entropy tuning); agent=sac only"})
     entropy_lr: float = field(default=3e-4, metadata={"help": "learning rate of log alpha_ent (0: alpha_ent stays fixed); agent=sac only"})
-    target_entropy_scale: float = field(default=1.0, metadata={"help": "target entropy = -scale * |A| (SAC's -dim(A) at 1); agent=sac only"})
+    target_entropy_scale: float = field(default=1.0, metadata={"help": "target entropy = -scale * dim(A) (SAC's own at scale 1); agent=sac only"})
     # --- Policy checkpoints (TD7 §4.3; HA3C Table 5) -----------------------
     checkpoints: bool = field(default=True, metadata={"help": "TD7-style policy checkpoints with updates at episode ends"})
     t_ear: int = field(default=1, metadata={"help": "episodes assessing a checkpoint candidate before T_ear"})

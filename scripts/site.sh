@@ -13,7 +13,7 @@ BROWSER=0 BUILD=1
 if [ "${1:-}" = "--browser" ]; then BROWSER=1; shift; fi
 if [ "${1:-}" = "--no-build" ]; then BUILD=0; shift; fi
 [ -x .venv/bin/python ] && . .venv/bin/activate
-if ! python -c "import sphinx, myst_nb, sphinx_book_theme, sphinx_copybutton, playwright" 2>/dev/null; then
+if ! python -c "import sphinx, myst_nb, sphinx_book_theme, sphinx_copybutton, sphinxarg, playwright" 2>/dev/null; then
   python -m pip install --quiet -e ".[docs]"
 fi
 if [ "$BROWSER" = 1 ] && ! command -v chromium >/dev/null; then

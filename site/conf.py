@@ -2,7 +2,7 @@
 
 The pages: the landing page (index.md), every notebook in notebooks/ with its stored outputs (never executed here),
 every page in docs/, the reproduction page, and a reference generated at build time from the package itself (one
-page per module, from the docstrings) and from `python -m ha3c_teach <command> --help`.  The local extension
+page per module, from the docstrings) and from the package's argument parser (sphinx-argparse).  The local extension
 _ext/ha3c_site.py does the generating, folds each exercise's solution under it, links D-numbers to docs/decisions.md
 and adds the "run it yourself" note.  Nothing is fetched at build time or at reading time: MathJax, RequireJS and the
 widget manager are served from _static/vendor (see its VENDOR.md).
@@ -25,6 +25,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.viewcode",
     "sphinx_copybutton",
+    "sphinxarg.ext",            # the CLI page, from the package's argparse parser
     "ha3c_site",                # _ext/ha3c_site.py
 ]
 
@@ -72,6 +73,8 @@ html_favicon = "_static/favicon.svg"         # else the browser asks for /favico
 html_last_updated_fmt = None
 html_copy_source = True
 html_show_sourcelink = True
+
+smartquotes_action = "qe"   # quotes and ellipses only: an option's "--" in a help text stays two hyphens
 
 copybutton_exclude = ".linenos, .gp, .go"
 

@@ -317,14 +317,29 @@ def _title(path: Path) -> str:
     return re.search(r"<title>(.*?)</title>", path.read_text(), re.S).group(1).strip()
 
 
-def test_the_cli_reference_fits_the_code_column(built_site):
-    # `--help` is wrapped at the width a code block shows without scrolling (88 characters, as the notebooks' code)
-    text = (HTML / "_generated" / "cli.html").read_text()
-    blocks = re.findall(r"<pre>(.*?)</pre>", text, re.S)
-    assert len(blocks) > 5
-    lines = [_text(line) for b in blocks for line in b.splitlines()]
-    long = [line for line in lines if len(line) > 88]
-    assert not long, long[:5]
+def test_the_cli_reference_shows_every_command_and_option(built_site):
+    # sphinx-argparse renders the package's own parser: every (sub)command gets its heading, every option its
+    # entry, written as typed (no "--" turned into a dash)
+    import argparse
+
+    from ha3c_teach.lab.cli import build_parser
+    page = (HTML / "reference" / "cli.html").read_text()
+    text = _text(page)
+    shown = {opt.strip() for kbd in re.findall(r"<kbd>(.*?)</kbd>", page) for opt in kbd.split(",")}
+    missing, todo = [], [([], build_parser())]
+    while todo:
+        path, parser = todo.pop()
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                todo += [(path + [name], sub) for name, sub in action.choices.items()]
+            for opt in action.option_strings:
+                if opt not in shown and opt not in ("-h", "--help"):
+                    missing.append((" ".join(path), opt))
+        anchor = "-".join(["python-m-ha3c_teach", *path])
+        if path and f'id="{anchor}"' not in page:
+            missing.append((" ".join(path), "(its section)"))
+    assert not missing, missing[:10]
+    assert "–algos" not in text and "--algos" in text
 
 
 def _content_pages():

@@ -1,8 +1,8 @@
 """The course site's own Sphinx extension (see site/conf.py).
 
 - copies ../docs and ../notebooks/*.ipynb into the source folder, so their relative links keep working;
-- writes the reference at build time: one page per module of ha3c_teach, grouped as the package is laid out, and
-  the CLI page from `python -m ha3c_teach <command> --help`;
+- writes the reference at build time: one page per module of ha3c_teach, grouped as the package is laid out (the
+  CLI page is sphinx-argparse's, site/reference/cli.md);
 - draws the running-time figure of the reproduction page from data/running_time/ with the package's own plot;
 - folds each exercise's solution (read from notebooks/solutions/<notebook>.py) under its exercise cell;
 - adds the "run it yourself" note to every notebook page and boxes its objectives and takeaways;
@@ -11,13 +11,10 @@
 """
 from __future__ import annotations
 
-import concurrent.futures
 import html
 import os
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 from docutils import nodes
@@ -174,40 +171,6 @@ def plain_docstrings(app, what, name, obj, options, lines) -> None:
                    [f"   {line}" if line.strip() else "" for line in lines] + [""]
 
 
-# ---------------------------------------------------------------------------------------------- CLI page
-def _help(argv: list[str], root: Path) -> str:
-    env = dict(os.environ, COLUMNS="88", PYTHONPATH=str(root))       # the column a code block shows
-    res = subprocess.run([sys.executable, "-m", PACKAGE, *argv, "--help"], capture_output=True, text=True,
-                         env=env, cwd=root, timeout=300)
-    if res.returncode != 0:
-        raise RuntimeError(f"python -m {PACKAGE} {' '.join(argv)} --help failed:\n{res.stderr}")
-    return res.stdout
-
-
-def _subcommands(text: str) -> list[str]:
-    m = re.search(r"^positional arguments:\n\s+\{([\w,-]+)\}", text, re.M)
-    return m.group(1).split(",") if m else []
-
-
-def write_cli(app) -> None:
-    root = _root(app)
-    top = _help([], root)
-    lines = ["# Command-line reference", "",
-             f"Generated at build time from `python -m {PACKAGE} <command> --help` (the same as `ha3c-teach "
-             "<command> --help` once the package is installed).", "", "```text", top.rstrip(), "```", ""]
-    todo = [[c] for c in _subcommands(top)]
-    with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
-        while todo:
-            texts = list(pool.map(lambda argv: _help(argv, root), todo))
-            nxt = []
-            for argv, text in zip(todo, texts):
-                lines += [f"{'#' * min(len(argv) + 1, 4)} `{' '.join(argv)}`", "",
-                          f"```text\n{text.rstrip()}\n```", ""]
-                nxt += [argv + [c] for c in _subcommands(text)]
-            todo = nxt
-    _write(Path(app.srcdir) / GEN / "cli.md", "\n".join(lines))
-
-
 # ---------------------------------------------------------------------------------------------- figures
 def write_figures(app) -> None:
     import json
@@ -236,7 +199,6 @@ def write_figures(app) -> None:
 
 def generate(app) -> None:
     write_api(app)
-    write_cli(app)
     write_figures(app)
 
 
