@@ -195,3 +195,16 @@ def test_normalised_score_is_unbounded_when_the_full_state_is_not_clearly_better
     assert main(["report", str(root), "--no-figures", "--normalise", "Pendulum-v1-P/nosuch,Pendulum-v1/no_aug"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no runs of nosuch on Pendulum-v1-P" in err[0]
+
+
+def test_one_seed_gets_no_interval_rather_than_a_zero_width_one(tmp_path):
+    """A group of one run has no spread to measure: the table says so instead of printing [x, x]."""
+    _fake_run(tmp_path, "a", "ha3c", 0, [0.0, 5.0])
+    for s, v in enumerate([1.0, 3.0]):
+        _fake_run(tmp_path, f"b{s}", "td3", s, [0.0, v])
+    summary = report.summarize(results.find_runs(tmp_path), reps=100)
+    g = {g["algorithm"]: g for g in summary["groups"]}
+    assert np.isnan(g["ha3c"]["mean_t"]["low"]) and np.isnan(g["ha3c"]["iqm"]["high"])
+    assert g["td3"]["mean_t"]["low"] < 2 < g["td3"]["mean_t"]["high"]
+    row = next(line for line in report.format_table(summary).splitlines() if " ha3c " in line)
+    assert row.count("[no interval: 1 seed]") == 2 and "[5.0, 5.0]" not in row

@@ -267,6 +267,9 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
                "groups": [], "probability_of_improvement": [], "profiles": {}}
     ests = interval_estimates({f"{e}|{a}": g[score] for (e, a), g in groups.items()}, reps=reps, level=level, seed=seed)
     for (env, algo), g in groups.items():
+        if len(g[score]) < 2:                            # a bootstrap of one seed resamples it alone: no interval
+            for e in ests[f"{env}|{algo}"].values():
+                e.update(low=float("nan"), high=float("nan"))
         summary["groups"].append({"env": env, "algorithm": algo, "step": g["step"], "seeds": g["seeds"], "runs": g["dirs"],
                                   "excluded_short_runs": g["excluded"],
                                   "average_highest_return": average_highest_return(g["best"]),
@@ -305,7 +308,10 @@ def normalised_scores(groups: dict, normalise, score: str = "final", level: floa
 
 def _t_interval(x, level: float) -> dict:
     """The mean over seeds with its Student-t interval (n - 1 degrees of freedom), as a dict."""
-    m, half = mean_ci(np.asarray(x, float), level)
+    x = np.asarray(x, float)
+    m, half = mean_ci(x, level)
+    if len(x) < 2:                                       # one seed has no spread: no interval, not a zero-width one
+        half = float("nan")
     return {"point": float(m), "low": float(m - half), "high": float(m + half), "method": "Student t"}
 
 
@@ -361,6 +367,8 @@ def format_table(summary: dict) -> str:
 
 
 def _est(e: dict) -> str:
+    if np.isnan(e["low"]):
+        return f"{e['point']:.1f} [no interval: 1 seed]"
     return f"{e['point']:.1f} [{e['low']:.1f}, {e['high']:.1f}]"
 
 
