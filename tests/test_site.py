@@ -412,14 +412,16 @@ def test_the_solution_heading_reads_at_the_contrast_wcag_asks(site, visit, mode)
     assert ratio >= 4.5, (mode, fg, bg, round(ratio, 2))
 
 
-@pytest.mark.parametrize("term", ["target", "window", "encoder"])
+@pytest.mark.parametrize("term", ["target", "window", "encoder", "LAP"])
 def test_search_snippets_read_as_text(site, visit, term):
     # no TeX source of a formula, and none of the theme's button labels
     _search(visit, site, term)
     visit.page.wait_for_timeout(1500)                       # the snippets arrive after the list
     snippets = visit.page.eval_on_selector_all("#search-results ul.search li p.context", "els => els.map(e => e.innerText)")
     assert len(snippets) > 5, snippets
-    bad = [s for s in snippets if re.search(r"\\\(|\\\)|\\\[|\$\$|System Settings|Light Dark", s)]
+    # TeX's delimiters, its commands with or without their backslash
+    tex = r"\\\(|\\\)|\\\[|\$\$|\\[A-Za-z]|\bmath(rm|cal|bf)\b|\bbig\("
+    bad = [s for s in snippets if re.search(tex + "|System Settings|Light Dark", s)]
     assert not bad, bad[:3]
 
 

@@ -25,7 +25,14 @@ document.addEventListener("DOMContentLoaded", function () {
     const main = doc.querySelector('[role="main"]'), article = doc.querySelector("article.bd-article");
     if (main && article) main.replaceChildren(article);
     doc.querySelectorAll(".math").forEach(function (el) {
-      el.textContent = el.textContent.replace(/\\[()\[\]]|\$\$/g, "").replace(/\\([A-Za-z]+)/g, "$1").trim();
+      el.textContent = el.textContent
+        .replace(/\\[()\[\]]|\$\$/g, "")                                   // the delimiters
+        .replace(/\\(?:big|Big|bigg|Bigg|left|right)\b/g, "")                 // sizes of brackets
+        .replace(/\\(?:mathrm|mathcal|mathbf|mathit|mathbb|text|operatorname|boldsymbol)\b/g, "")  // styles
+        .replace(/\\[,;:! ]/g, " ")                                          // spaces
+        .replace(/\\([A-Za-z]+)/g, "$1")                                     // \sigma -> sigma, \min -> min
+        .replace(/[{}]/g, "")                                                 // groups
+        .replace(/\s+/g, " ").trim();
     });
     return sphinxHtmlToText(doc.documentElement.outerHTML, anchor);
   };
