@@ -181,6 +181,8 @@ def test_normalised_score_is_unbounded_when_the_full_state_is_not_clearly_better
     the report's table says why; a bad --normalise is one line."""
     s = report.normalised_score([300, 500, 400], [250, 450, 300], [400, 200, 500])
     assert not s["bounded"] and np.isnan(s["low"]) and np.isnan(s["high"])
+    same = report.normalised_score([1.0, 1.0], [0.0, 0.0], [2.0, 2.0])        # no spread at all: the point itself
+    assert same["point"] == same["low"] == same["high"] == 50.0 and same["bounded"]
     with pytest.raises(ValueError, match="at least 2 seeds"):
         report.normalised_score([1.0], [0.0, 1.0], [2.0, 3.0])
     root = tmp_path / "runs"

@@ -95,6 +95,9 @@ def normalised_score(agent, memoryless, full, level: float = 0.95) -> dict:
     (mA, mM, mF), (vA, vM, vF) = ([x.mean() for x in groups], [x.var(ddof=1) / len(x) for x in groups])
     a, b = mA - mM, mF - mM
     point = a / b if b != 0 else float("nan")
+    if b != 0 and vA + vM + vF == 0:            # every seed of each group scored the same: no spread, no interval
+        return {"point": 100 * float(point), "low": 100 * float(point), "high": 100 * float(point), "bounded": True,
+                "dof": float("inf"), "n": [len(x) for x in groups], "method": "no spread over seeds"}
     if b != 0:                                  # Welch-Satterthwaite for a - point*b = mA - point*mF - (1-point)*mM
         terms = [vA, point**2 * vF, (1 - point) ** 2 * vM]
         dof = sum(terms) ** 2 / sum(t**2 / (len(x) - 1) for t, x in zip(terms, (groups[0], groups[2], groups[1])))
