@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import threads
 from ..results import find_runs, git_commit, machine, package_versions
 
 
@@ -47,9 +48,9 @@ def replay(run_dir: Path, env_id: str, seed: int, episodes: int = 2) -> list[dic
 
 
 def describe(root: Path, episodes: int = 2, progress=print) -> dict:
-    """`replay` for every finished run under root that saved its model, with provenance."""
-    import torch
-    torch.set_num_threads(1)
+    """`replay` for every finished run under root that saved its model, with provenance.  torch's threads follow
+    the package's rule (threads.apply_shared), unless the caller set them."""
+    threads.apply_shared()
     t0 = time.perf_counter()
     runs = [r for r in find_runs(root) if r["info"].get("finished") and (Path(r["dir"]) / "model.pt").exists()]
     if not runs:
