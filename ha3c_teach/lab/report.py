@@ -90,24 +90,26 @@ def normalised_score(agent, memoryless, full, level: float = 0.95) -> dict:
     is unbounded: "bounded" is False and low, high are nan (docs/decisions.md D39)."""
     from scipy import stats
     groups = [np.asarray(x, float) for x in (agent, memoryless, full)]
-    if min(len(x) for x in groups) < 2:
+    n = [len(x) for x in groups]                                 # (agent, memoryless, full)
+    if min(n) < 2:
         raise ValueError("normalised_score needs at least 2 seeds in each of agent, memoryless and full")
     (mA, mM, mF), (vA, vM, vF) = ([x.mean() for x in groups], [x.var(ddof=1) / len(x) for x in groups])
     a, b = mA - mM, mF - mM
-    point = a / b if b != 0 else float("nan")
-    if b != 0 and vA + vM + vF == 0:            # every seed of each group scored the same: no spread, no interval
-        return {"point": 100 * float(point), "low": 100 * float(point), "high": 100 * float(point), "bounded": True,
-                "dof": float("inf"), "n": [len(x) for x in groups], "method": "no spread over seeds"}
-    if b != 0:                                  # Welch-Satterthwaite for a - point*b = mA - point*mF - (1-point)*mM
+    if b == 0:
+        point, dof = float("nan"), min(n) - 1
+    elif vA + vM + vF == 0:                     # every seed of each group scored the same: no spread, no interval
+        point = 100 * float(a / b)
+        return {"point": point, "low": point, "high": point, "bounded": True, "dof": float("inf"), "n": n,
+                "method": "no spread over seeds"}
+    else:                                       # Welch-Satterthwaite for a - point*b = mA - point*mF - (1-point)*mM
+        point = a / b
         terms = [vA, point**2 * vF, (1 - point) ** 2 * vM]
-        dof = sum(terms) ** 2 / sum(t**2 / (len(x) - 1) for t, x in zip(terms, (groups[0], groups[2], groups[1])))
-    else:
-        dof = min(len(x) for x in groups) - 1
+        dof = sum(terms) ** 2 / sum(t**2 / (k - 1) for t, k in zip(terms, (n[0], n[2], n[1])))
     t2 = stats.t.ppf(0.5 + level / 2, dof) ** 2
     # (a - theta b)^2 <= t2 (Va - 2 theta Cab + theta^2 Vb):  A theta^2 - 2 B theta + C <= 0
     A, B, C = b**2 - t2 * (vF + vM), a * b - t2 * vM, a**2 - t2 * (vA + vM)
     out = {"point": 100 * float(point), "low": float("nan"), "high": float("nan"), "bounded": False,
-           "dof": float(dof), "n": [len(x) for x in groups], "method": "Fieller (Welch-Satterthwaite df)"}
+           "dof": float(dof), "n": n, "method": "Fieller (Welch-Satterthwaite df)"}
     if A > 0:                                   # the denominator is away from 0 at this level: a bounded interval
         root = np.sqrt(max(B**2 - A * C, 0.0))
         out.update(low=100 * float((B - root) / A), high=100 * float((B + root) / A), bounded=True)
