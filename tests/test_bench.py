@@ -39,7 +39,7 @@ def test_bench_baseline_with_an_unknown_revision_fails_in_one_line():
 
 
 def test_running_time_sum_by_hand():
-    from ha3c_teach.lab.running_time import hours
+    from ha3c_teach.lab.bench.running_time import hours
     # 1000 steps, 100 warm-up: 900 updates of 1 s; 1000 env steps of (0.5 + 0.25) s;
     # evaluations at 0, 500, 1000: 3 * 2 episodes * 10 steps of (0.5 + 0.125) s.
     expected = (900 * 1.0 + 1000 * 0.75 + 60 * 0.625) / 3600
@@ -48,7 +48,7 @@ def test_running_time_sum_by_hand():
 
 
 def test_running_time_measures_every_part_and_skips_a_missing_peer(monkeypatch):
-    from ha3c_teach.lab import running_time
+    from ha3c_teach.lab.bench import running_time
     res = running_time.measure(presets=("td3",), peers=(), env_id="InvertedPendulum-v4", repeats=1, progress=None)
     (row,) = res["rows"]
     assert row["algo"] == "td3" and row["hours_per_1M"] > 0 and res["time_limit"] == 1000

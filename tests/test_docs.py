@@ -87,7 +87,9 @@ def test_docs_pages_start_with_a_title_and_what_they_cover():
 
 
 def package_map() -> dict[str, set[str]]:
-    """The README's package table: the names in its first column, per layer (the bold rows)."""
+    """The README's package table: the names in its first column, per layer (the bold rows), as paths within the
+    layer without .py: `sweep/` names the folder, `(`grid.py`, ...)` after it the folder's modules, and
+    `report/power.py` one module in a folder."""
     layers, layer = {}, None
     for row in re.findall(r"^\| (.+?) \|", README.split("## The package", 1)[1], flags=re.M):
         bold = re.match(r"\*\*[^*]+\*\* \(`ha3c_teach/(\w*)/?`\)$", row)
@@ -95,6 +97,9 @@ def package_map() -> dict[str, set[str]]:
             layer = bold.group(1)
             layers[layer] = set()
         elif layer is not None:
+            for folder, inner in re.findall(r"`(\w+)/` \(([^)]*)\)", row):
+                layers[layer] |= {f"{folder}/{n.removesuffix('.py')}" for n in re.findall(r"`([^`]+)`", inner)}
+            row = re.sub(r"(`\w+/`) \([^)]*\)", r"\1", row)
             layers[layer] |= {n.rstrip("/").removesuffix(".py") for n in re.findall(r"`([^`]+)`", row)}
     return layers
 
@@ -107,4 +112,6 @@ def test_package_map_names_every_module_in_its_layer():
         folder = pkg / layer if layer else pkg
         modules = {p.stem for p in folder.glob("*.py") if not p.stem.startswith("__")}
         modules |= {p.name for p in folder.iterdir() if (p / "__init__.py").is_file() and p.name not in ("lab", "course")}
+        if layer == "lab":                                     # the lab's folders: each of their modules is named
+            modules |= {f"{p.parent.name}/{p.stem}" for p in folder.glob("*/*.py") if not p.stem.startswith("__")}
         assert modules == names, f"ha3c_teach/{layer}: missing {sorted(modules - names)}, not a module {sorted(names - modules)}"

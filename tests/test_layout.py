@@ -92,3 +92,41 @@ def test_config_is_validated_without_any_agent():
     # Importing ha3c_teach runs its __init__, which exposes HA3C; the config module itself must not need it.
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "ha3c_teach.families" not in out and "ha3c_teach.sac" not in out
+
+
+# The lab's parts: its front door (cli, and train, the one path of `train`) is imported by no part; the parts in
+# folders (sweep/, report/, bench/) each import only the algorithm, the flat modules of the lab and, where named
+# below, another folder (a report labels a sweep's runs by the sweep's grid).
+LAB_FRONT = {"ha3c_teach.lab.cli", "ha3c_teach.lab.train"}
+LAB_FOLDERS = ("sweep", "report", "bench")
+FOLDER_MAY_IMPORT = {"report": {"sweep"}, "sweep": set(), "bench": set()}
+
+
+def lab_folder(name: str) -> str | None:
+    parts = name.split(".")
+    return parts[2] if len(parts) > 2 and parts[1] == "lab" and parts[2] in LAB_FOLDERS else None
+
+
+def test_the_lab_folders_are_read():
+    for folder in LAB_FOLDERS:
+        assert f"ha3c_teach.lab.{folder}" in MODULES and any(m.startswith(f"ha3c_teach.lab.{folder}.") for m in MODULES)
+    assert lab_folder("ha3c_teach.lab.sweep.grid") == "sweep" and lab_folder("ha3c_teach.lab.peers") is None
+
+
+@pytest.mark.parametrize("name", sorted(m for m in MODULES if m.startswith("ha3c_teach.lab.")))
+def test_the_lab_front_door_is_imported_by_no_part(name):
+    front = sorted(m for m in imports(name) if m in LAB_FRONT and not (name, m) == ("ha3c_teach.lab.cli", "ha3c_teach.lab.train"))
+    assert not front, f"{name} imports {front}: the command line's modules sit above the lab's parts"
+
+
+@pytest.mark.parametrize("name", sorted(m for m in MODULES if lab_folder(m)))
+def test_a_lab_folder_imports_only_the_folders_it_names(name):
+    own = lab_folder(name)
+    other = sorted({lab_folder(m) for m in imports(name)} - {None, own} - FOLDER_MAY_IMPORT[own])
+    assert not other, f"{name} imports the lab's {other}: {own}/ may import only {sorted(FOLDER_MAY_IMPORT[own]) or 'no other folder'}"
+
+
+@pytest.mark.parametrize("path", sorted(p for p in (PKG / "lab").rglob("*.py")), ids=lambda p: str(p.relative_to(PKG)))
+def test_a_lab_module_reads_in_one_sitting(path):
+    lines = len(path.read_text().splitlines())
+    assert lines < 400, f"{path.relative_to(PKG)} has {lines} lines; split it by idea (the lab keeps modules under 400)"

@@ -31,7 +31,8 @@ import ha3c_teach
 for m in pkgutil.walk_packages(ha3c_teach.__path__, "ha3c_teach."):
     if not m.name.endswith("__main__"):
         importlib.import_module(m.name)
-from ha3c_teach.lab import cli, sweep_backends
+from ha3c_teach.lab import cli
+from ha3c_teach.lab.sweep import backends as sweep_backends
 assert sweep_backends.fcntl is None
 parser = cli.build_parser()
 commands = next(a for a in parser._actions if a.choices and "train" in a.choices).choices
@@ -59,10 +60,10 @@ def test_every_command_starts_without_fcntl(tmp_path):
 
 
 def test_a_sweep_lock_is_exclusive_between_processes(tmp_path):
-    from ha3c_teach.lab import sweep_backends
+    from ha3c_teach.lab.sweep import backends as sweep_backends
     with open(tmp_path / ".lock", "a") as fh:
         assert sweep_backends.try_lock(fh)
-        other = subprocess.run([sys.executable, "-c", "import sys; from ha3c_teach.lab.sweep_backends import try_lock; "
+        other = subprocess.run([sys.executable, "-c", "import sys; from ha3c_teach.lab.sweep.backends import try_lock; "
                                 "print(try_lock(open(sys.argv[1], 'a')))", str(tmp_path / ".lock")],
                                capture_output=True, text=True, timeout=300)
         assert other.stdout.strip() == "False", other.stderr[-2000:]

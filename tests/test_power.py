@@ -1,10 +1,10 @@
-"""Welch's power by simulation (lab/power.py), against scipy's Welch test run on fresh samples and against the
+"""Welch's power by simulation (lab/report/power.py), against scipy's Welch test run on fresh samples and against the
 noncentral-t formula where that formula holds (many seeds)."""
 import numpy as np
 import pytest
 from scipy import stats
 
-from ha3c_teach.lab import power
+from ha3c_teach.lab.report import power
 
 SD_HA3C, SD_TD7 = 106.0, 60.0           # paper Table 1, Hopper at 300K: the spreads over seeds
 

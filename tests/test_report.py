@@ -1,4 +1,4 @@
-"""report.py: rliable's aggregates on synthetic scores with known answers, the paper's average
+"""The report (lab/report/): rliable's aggregates on synthetic scores with known answers, the paper's average
 highest return on synthetic run folders, the report command, and the import of the stats extra."""
 import json
 
@@ -7,6 +7,7 @@ import pytest
 
 from ha3c_teach import results
 from ha3c_teach.lab import plots, report
+from ha3c_teach.lab.report import reading, statistics, tables
 from ha3c_teach.lab.cli import main
 
 
@@ -21,37 +22,37 @@ def test_the_stats_extra_imports():
 
 def test_interval_estimates_known_answers():
     scores = {"ramp": np.arange(100.0), "flat": np.full(10, 5.0), "two_tasks": np.stack([np.arange(8.0)] * 2, 1)}
-    est = report.interval_estimates(scores, reps=500)
+    est = statistics.interval_estimates(scores, reps=500)
     assert est["ramp"]["iqm"]["point"] == pytest.approx(49.5)               # mean of 25..74
     assert est["ramp"]["mean"]["point"] == pytest.approx(49.5)
     assert 42 < est["ramp"]["mean"]["low"] < 49.5 < est["ramp"]["mean"]["high"] < 57   # ~ ±1.96·28.9/10
     assert est["ramp"]["iqm"]["low"] < 49.5 < est["ramp"]["iqm"]["high"]
     assert est["flat"]["iqm"] == {"point": 5.0, "low": 5.0, "high": 5.0}
     assert est["two_tasks"]["iqm"]["point"] == pytest.approx(3.5)             # runs x tasks: trimmed over all 16
-    skewed = report.interval_estimates({"x": [0, 0, 1, 1, 1, 1, 100, 100]}, reps=200)["x"]
+    skewed = statistics.interval_estimates({"x": [0, 0, 1, 1, 1, 1, 100, 100]}, reps=200)["x"]
     assert skewed["iqm"]["point"] == pytest.approx(1.0) and skewed["mean"]["point"] == pytest.approx(25.5)
-    assert report.interval_estimates(scores, reps=500) == est                   # seeded: repeatable
+    assert statistics.interval_estimates(scores, reps=500) == est                   # seeded: repeatable
 
 
 def test_probability_of_improvement_known_answers():
-    assert report.probability_of_improvement([5, 6, 7], [1, 2, 3], reps=200) == {"point": 1.0, "low": 1.0, "high": 1.0}
-    assert report.probability_of_improvement([1, 2, 3], [1, 2, 3], reps=200)["point"] == 0.5
+    assert statistics.probability_of_improvement([5, 6, 7], [1, 2, 3], reps=200) == {"point": 1.0, "low": 1.0, "high": 1.0}
+    assert statistics.probability_of_improvement([1, 2, 3], [1, 2, 3], reps=200)["point"] == 0.5
     # pairs x > y: (1,0) (2,0) (3,0) (3,2.5) of 6
-    p = report.probability_of_improvement([1, 2, 3], [0, 2.5], reps=500)
+    p = statistics.probability_of_improvement([1, 2, 3], [0, 2.5], reps=500)
     assert p["point"] == pytest.approx(4 / 6) and 0 <= p["low"] <= 4 / 6 <= p["high"] <= 1
     # a tie counts one half: of the 4 pairs, x = y = 1 once and x > y three times
-    assert report.probability_of_improvement([1, 2], [1, 0], reps=100)["point"] == pytest.approx(3.5 / 4)
+    assert statistics.probability_of_improvement([1, 2], [1, 0], reps=100)["point"] == pytest.approx(3.5 / 4)
 
 
 def test_performance_profile_known_answers():
-    prof = report.performance_profiles({"ramp": np.arange(100.0)}, taus=[-1, 49.5, 99, 100], reps=200)
+    prof = statistics.performance_profiles({"ramp": np.arange(100.0)}, taus=[-1, 49.5, 99, 100], reps=200)
     assert prof["profiles"]["ramp"] == pytest.approx([1.0, 0.5, 0.0, 0.0])
     assert prof["low"]["ramp"][0] == 1.0 and prof["low"]["ramp"][1] < 0.5 < prof["high"]["ramp"][1]
 
 
 def test_plots_take_their_intervals_from_report():
-    assert plots.mean_ci is report.mean_ci and plots.difference_ci is report.difference_ci
-    m, h = report.mean_ci(np.array([[1.0], [3.0]]))
+    assert plots.mean_ci is statistics.mean_ci and plots.difference_ci is statistics.difference_ci
+    m, h = statistics.mean_ci(np.array([[1.0], [3.0]]))
     assert m[0] == 2.0 and h[0] == pytest.approx(12.7062 * 1.0, rel=1e-4)     # t_{0.975, 1} * s / sqrt(2)
 
 
@@ -120,15 +121,15 @@ def test_intervals_over_few_seeds_hold_their_level_and_the_table_says_which(tmp_
     it names both methods, and warns below 10 seeds with the coverage bootstrap_coverage simulates."""
     import re
     from ha3c_teach.lab import report
-    cov = {n: report.bootstrap_coverage(n, sims=2000) for n in (3, 5)}
-    assert 0.72 < cov[3] < 0.80 and 0.80 < cov[5] < 0.88 and report.bootstrap_coverage(40, sims=400) > 0.9
+    cov = {n: statistics.bootstrap_coverage(n, sims=2000) for n in (3, 5)}
+    assert 0.72 < cov[3] < 0.80 and 0.80 < cov[5] < 0.88 and statistics.bootstrap_coverage(40, sims=400) > 0.9
     rng = np.random.default_rng(1)
     for a in ("x", "y"):
         for s, v in enumerate(rng.normal(100, 30, 3)):
             _fake_run(tmp_path, f"{a}{s}", a, s, [0.0, float(v)])
     runs = results.find_runs(tmp_path)
     summary = report.summarize(runs, reps=200)
-    text = report.format_table(summary)
+    text = tables.format_table(summary)
     assert "mean [95% t CI]" in text and "IQM [95% bootstrap CI]" in text and "Student's t" in text
     warn = next(line for line in text.splitlines() if line.startswith("warning:"))
     stated = [int(v) for v in re.findall(r"about (\d+)% at 3 seeds, (\d+)% at 5", warn)[0]]
@@ -179,7 +180,7 @@ def test_normalised_score_is_fieller_and_holds_its_level_at_five_seeds():
     finds; over 3,000 simulated experiments of 5 seeds each it holds the true score about 95% of the
     time, where the delta method's normal interval on the same draws holds it under 92%."""
     agent, memoryless, full = [-300, -150, -700, -420, -210], [-1200, -1010, -1350, -1150, -1240], [-150, -210, -130, -90, -170]
-    s = report.normalised_score(agent, memoryless, full)
+    s = statistics.normalised_score(agent, memoryless, full)
     mA, mM, mF = np.mean(agent), np.mean(memoryless), np.mean(full)
     assert s["point"] == pytest.approx(100 * (mA - mM) / (mF - mM)) and s["bounded"]
     lo, hi, df = _fieller_by_grid(agent, memoryless, full)
@@ -188,7 +189,7 @@ def test_normalised_score_is_fieller_and_holds_its_level_at_five_seeds():
     # unequal seeds per group, so that each group's n - 1 must go with its own variance
     for agent, memoryless, full in (([-300, -150, -700], [-1200, -1010, -1350, -1150, -1240, -900, -1500], [-150, -90]),
                                     ([-300, -150, -700, -420, -210, -380], [-1200, -1010], [-150, -210, -130, -90])):
-        s = report.normalised_score(agent, memoryless, full)
+        s = statistics.normalised_score(agent, memoryless, full)
         lo, hi, df = _fieller_by_grid(agent, memoryless, full)
         assert s["dof"] == pytest.approx(df) and s["bounded"]
         assert s["low"] == pytest.approx(lo, abs=1e-6) and s["high"] == pytest.approx(hi, abs=1e-6)
@@ -196,7 +197,7 @@ def test_normalised_score_is_fieller_and_holds_its_level_at_five_seeds():
     true, hits, delta_hits, sims = 100 * 900 / 1050, 0, 0, 3000
     for _ in range(sims):
         A, M, F = rng.normal(-300, 300, 5), rng.normal(-1200, 150, 5), rng.normal(-150, 60, 5)
-        r = report.normalised_score(A, M, F)
+        r = statistics.normalised_score(A, M, F)
         hits += r["low"] <= true <= r["high"]
         a, b = A.mean() - M.mean(), F.mean() - M.mean()
         vA, vM, vF = A.var(ddof=1) / 5, M.var(ddof=1) / 5, F.var(ddof=1) / 5
@@ -209,11 +210,11 @@ def test_normalised_score_is_fieller_and_holds_its_level_at_five_seeds():
 def test_normalised_score_is_unbounded_when_the_full_state_is_not_clearly_better(tmp_path, capsys):
     """A full-state run within noise of the memoryless one leaves the ratio unbounded: no interval, and
     the report's table says why; a bad --normalise is one line."""
-    s = report.normalised_score([300, 500, 400], [250, 450, 300], [400, 200, 500])
+    s = statistics.normalised_score([300, 500, 400], [250, 450, 300], [400, 200, 500])
     assert not s["bounded"] and np.isnan(s["low"]) and np.isnan(s["high"])
-    same = report.normalised_score([1.0, 1.0], [0.0, 0.0], [2.0, 2.0])        # no spread at all: the point itself
+    same = statistics.normalised_score([1.0, 1.0], [0.0, 0.0], [2.0, 2.0])        # no spread at all: the point itself
     assert same["point"] == same["low"] == same["high"] == 50.0 and same["bounded"]
-    one = report.normalised_score([1.0], [0.0, 1.0], [2.0, 3.0])      # one seed: the point, and no interval
+    one = statistics.normalised_score([1.0], [0.0, 1.0], [2.0, 3.0])      # one seed: the point, and no interval
     assert one["point"] == pytest.approx(25.0) and np.isnan(one["low"]) and one["method"] == "no interval: 1 seed"
     root = tmp_path / "runs"
     for seed, (x, m, f) in enumerate([(-300, -1200, -150), (-200, -1100, -140), (-500, -1300, -170)]):
@@ -222,7 +223,7 @@ def test_normalised_score_is_unbounded_when_the_full_state_is_not_clearly_better
         _fake_run(root, f"f{seed}", "no_aug", seed, [-1500, f], env="Pendulum-v1")
     assert main(["report", str(root), "--no-figures", "--normalise", "Pendulum-v1-P/no_aug,Pendulum-v1/no_aug"]) == 0
     out = capsys.readouterr().out
-    want = report.normalised_score([-300, -200, -500], [-1200, -1100, -1300], [-150, -140, -170])
+    want = statistics.normalised_score([-300, -200, -500], [-1200, -1100, -1300], [-150, -140, -170])
     assert f"Pendulum-v1-P ha3c: {want['point']:.1f} [{want['low']:.1f}, {want['high']:.1f}]" in out
     assert main(["report", str(root), "--no-figures", "--normalise", "Pendulum-v1-P/nosuch,Pendulum-v1/no_aug"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -238,7 +239,7 @@ def test_one_seed_gets_no_interval_rather_than_a_zero_width_one(tmp_path):
     g = {g["algorithm"]: g for g in summary["groups"]}
     assert np.isnan(g["ha3c"]["mean_t"]["low"]) and np.isnan(g["ha3c"]["iqm"]["high"])
     assert g["td3"]["mean_t"]["low"] < 2 < g["td3"]["mean_t"]["high"]
-    row = next(line for line in report.format_table(summary).splitlines() if " ha3c " in line)
+    row = next(line for line in tables.format_table(summary).splitlines() if " ha3c " in line)
     assert row.count("[no interval: 1 seed]") == 2 and "[5.0, 5.0]" not in row
 
 
@@ -248,12 +249,12 @@ def test_fieller_without_variance_uses_the_limiting_degrees_of_freedom(tmp_path,
     unbounded is said only where the set really is (the memoryless noise swamps the denominator)."""
     from scipy import stats
     memoryless = [-100.0, 300.0, 50.0, -250.0]
-    s = report.normalised_score([1000.0] * 3, memoryless, [1000.0] * 5)
+    s = statistics.normalised_score([1000.0] * 3, memoryless, [1000.0] * 5)
     assert s["bounded"] and s["point"] == s["low"] == s["high"] == pytest.approx(100.0) and s["dof"] == 3
-    t = report.normalised_score([-500.0] * 3, [-500.0] * 2, [200.0, -100.0, 400.0, 0.0, 600.0])   # agent = memoryless
+    t = statistics.normalised_score([-500.0] * 3, [-500.0] * 2, [200.0, -100.0, 400.0, 0.0, 600.0])   # agent = memoryless
     assert t["bounded"] and t["point"] == t["low"] == t["high"] == 0.0 and t["dof"] == 4
     noisy = [-3000.0, 2500.0, -2800.0, 3100.0]                       # sd about 3200: b = 1000 is within its noise
-    u = report.normalised_score([1000.0] * 3, noisy, [1000.0] * 5)
+    u = statistics.normalised_score([1000.0] * 3, noisy, [1000.0] * 5)
     assert not u["bounded"] and u["dof"] == 3
     t2 = stats.t.ppf(0.975, 3) ** 2                                  # every theta satisfies Fieller's inequality
     b, vm = 1000 - np.mean(noisy), np.var(noisy, ddof=1) / 4
@@ -277,7 +278,7 @@ def test_normalise_with_a_one_seed_group_says_so_and_goes_on(tmp_path, capsys):
     out = capsys.readouterr().out
     want = 100 * (-650 + 1200) / (np.mean([-150, -140, -170]) + 1200)
     assert f"Pendulum-v1-P copy_aug: {want:.1f} [no interval: 1 seed]" in out
-    ha3c = report.normalised_score([-300, -200, -500], [-1200, -1100, -1300], [-150, -140, -170])
+    ha3c = statistics.normalised_score([-300, -200, -500], [-1200, -1100, -1300], [-150, -140, -170])
     assert f"Pendulum-v1-P ha3c: {ha3c['point']:.1f} [{ha3c['low']:.1f}, {ha3c['high']:.1f}]" in out
 
 
@@ -317,9 +318,9 @@ def test_a_short_run_does_not_move_the_scoring_step(tmp_path, capsys):
     _fake_run(tmp_path, "short", "td3", 3, [0.0])
     summary = report.summarize(results.find_runs(tmp_path), reps=50)
     assert {g["algorithm"]: (g["step"], len(g["seeds"])) for g in summary["groups"]} == {"ha3c": (2000, 3), "td3": (2000, 3)}
-    assert any("td3: 1 run(s) stop before step 2000" in ln for ln in report.format_table(summary).splitlines())
+    assert any("td3: 1 run(s) stop before step 2000" in ln for ln in tables.format_table(summary).splitlines())
     _fake_run(tmp_path, "sac0", "sac", 0, [0.0, 1.0])
-    text = report.format_table(report.summarize(results.find_runs(tmp_path), reps=50))
+    text = tables.format_table(report.summarize(results.find_runs(tmp_path), reps=50))
     assert "note: Hopper-v4 is scored at step 1000, where sac ends; other runs of it reach step 2000" in text
 
 

@@ -14,7 +14,7 @@ import pytest
 
 from ha3c_teach.lab.cli import build_parser, main
 from ha3c_teach.lab.sweep import build_grid
-from ha3c_teach.lab.sweep_grid import SweepError
+from ha3c_teach.lab.sweep.grid import SweepError
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = "InvertedPendulum-v4"

@@ -289,34 +289,3 @@ class PeerRun:
             if self.finished:
                 self.model.save(self.out / "model.zip")
         return self.evaluations
-
-
-def cmd_train_peer(args) -> int:
-    """`train --algo sb3:...`: called by the CLI after its thread and device options."""
-    import shlex
-    import sys
-    from dataclasses import fields
-    algo = args.algo
-    if algo not in PEERS:
-        raise ValueError(f"unknown peer {algo!r}; choose one of {', '.join(PEERS)}")
-    if args.resume is not None:
-        raise ValueError(f"--resume: {algo} runs do not resume (the library keeps no resumable state here); "
-                         "start the run again with --out")
-    out = args.out
-    if out is not None and out.exists() and not out.is_dir():
-        raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the run")
-    if out is not None and (out / "run.json").exists():
-        raise FileExistsError(f"{out} already holds a run; choose another --out")
-    overrides = {f.name: getattr(args, f.name) for f in fields(Config) if getattr(args, f.name, None) is not None}
-    command = "python -m ha3c_teach " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    run = PeerRun(algo, args.env or "Hopper-v4", 300_000 if args.steps is None else args.steps, seed=args.seed or 0,
-                  out=out, small=args.small, overrides=overrides, device=args.device, progress=not args.no_progress,
-                  tensorboard=getattr(args, "tensorboard", None), command=command)
-    rows = run.run()
-    if run.stopped:
-        print(f"stopped at step {run.t}; {algo} runs do not resume: start again with a new --out")
-        return 130
-    last = rows[-1]
-    print(f"done: {run.steps} steps, {run.info()['training_steps']} updates, {run.wall_s:.0f} s, last evaluation "
-          f"{last['return_mean']:.1f} ± {last['return_std']:.1f}" + (f"; results in {out}" if out else ""))
-    return 0

@@ -40,7 +40,7 @@ def group_runs(runs: list[dict], env_id: str | None = None) -> dict:
     steps that every seed of a group reached.  The groups are report's (`results.group_by_config` with
     `report.run_label`): the preset, unless its runs differ in configuration (ha3c_k=4, ha3c_k=6); a seed that
     two folders hold with one configuration is refused."""
-    from .report import run_label
+    from .report.reading import run_label
     groups = {label: rs for (env, label), rs in group_by_config(runs, run_label).items()
               if env_id is None or env == env_id}
     out = {}
@@ -53,7 +53,7 @@ def group_runs(runs: list[dict], env_id: str | None = None) -> dict:
 
 
 # Every confidence interval comes from report.py (docs/decisions.md D30); these names stay for callers of plots.
-from .report import difference_ci, mean_ci  # noqa: E402,F401
+from .report.statistics import difference_ci, mean_ci  # noqa: E402,F401
 
 
 def paper_results() -> dict:

@@ -179,7 +179,7 @@ def write_figures(app) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ha3c_teach.lab import running_time
+    from ha3c_teach.lab.bench import running_time
     src = _root(app) / "data" / "running_time" / "halfcheetah-v4.json"
     rt = json.loads(src.read_text())
     out = Path(app.srcdir) / GEN / "running_time.png"

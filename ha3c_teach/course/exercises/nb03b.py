@@ -165,14 +165,14 @@ def partial_outcome(runs) -> dict:
     Pendulum-v1 minus on Pendulum-v1-P (the same preset, the shipped runs or `runs`) lies above 0.  False says
     only that no change was detected: an interval that holds 0 does not show that there is none."""
     import numpy as np
-    from ...lab import report
-    groups = report.collect(runs)
+    from ...lab.report import reading, statistics
+    groups = reading.collect(runs)
     out = {}
     for preset in PRESETS_B:
         full, part = groups.get((FULL_ENV, preset)), groups.get((PARTIAL_ENV, preset))
         if full is None or part is None:
             raise ValueError(f"the runs hold no {preset} runs on both {FULL_ENV} and {PARTIAL_ENV}")
-        diff, low, _ = report.difference_ci(full["final"], part["final"])
+        diff, low, _ = statistics.difference_ci(full["final"], part["final"])
         out[preset] = bool(low > 0) if np.isfinite(low) else bool(diff > 0)     # no spread at all: the means decide
     return out
 

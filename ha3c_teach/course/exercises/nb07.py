@@ -71,7 +71,7 @@ def steps_within_truth(budget_h, t_update, t_act, t_eval, t_env, start_steps, ev
     """The largest number of environment steps S whose run, as running_time.hours adds it up, fits in budget_h
     hours (0 when not even step 0's evaluation fits): a bisection on the sum, which grows with S.  acting=False
     leaves out the run's own env steps and exploring actions (a mistake the checker recognises)."""
-    from ...lab.running_time import hours
+    from ...lab.bench.running_time import hours
 
     def cost(S):
         own = 0.0 if acting else S * (t_env + t_act) / 3600

@@ -17,8 +17,8 @@ import time
 import numpy as np
 import torch
 
-from ..history import RollingWindow
-from ..replay import KOrderReplay
+from ...history import RollingWindow
+from ...replay import KOrderReplay
 
 DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
 
@@ -95,7 +95,7 @@ def update_rate(preset: str, batch: int, device, repeats: int, amp: str = "off",
     baseline code is timed too, its repeats interleaved with this code's, so that both see the
     same load; `speedup` is the ratio of the medians."""
     import sys
-    agent, rb = _agent_and_replay(sys.modules[__package__.rpartition(".")[0]], preset, batch, device, amp)
+    agent, rb = _agent_and_replay(sys.modules[__name__.partition(".")[0]], preset, batch, device, amp)
     per = agent.cfg.policy_freq
     out = {"preset": preset, "batch": batch, "gflop_per_update": round(_gflop(agent, rb, per), 3)}
     runs = [(agent, rb, "")]
@@ -158,7 +158,7 @@ def load_baseline(ref: str):
 def run(repeats: int = 10, device: str | None = None, presets=("ha3c", "no_aug", "td7", "td3"), batches=(256, 512),
         amp: str = "off", baseline: str | None = None) -> dict:
     """Every benchmark of `bench` (update rates, FLOP use, replay memory, acting cost), as one dict."""
-    from ..model_io import pick_device
+    from ...model_io import pick_device
     dev = pick_device(device)
     base_pkg = load_baseline(baseline) if baseline else None
     out = {"device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else f"cpu ({torch.get_num_threads()} threads)",

@@ -12,9 +12,9 @@ import threading
 import time
 from pathlib import Path
 
-from .. import results
-from .sweep_grid import RunSpec, _field_types
-from .sweep_index import _scores, folder_state
+from ... import results
+from .grid import RunSpec, _field_types
+from .index import _scores, folder_state
 
 try:                                             # flock: POSIX; Windows has msvcrt's byte locks instead
     import fcntl
@@ -98,7 +98,7 @@ def execute_run(task: dict, on_start=None) -> dict:
     local pool (in a thread) and Ray (as a remote task).  Holds an exclusive lock on the
     folder for as long as its train process lives (the process inherits it), so two sweeps
     never train one folder at once, even when a killed driver left its workers running."""
-    from . import peers
+    from .. import peers
     d = Path(task["dir"])
     d.mkdir(parents=True, exist_ok=True)
     log = d / "train.log"

@@ -33,13 +33,13 @@ STEPS = 1_000_000
 def _median_s(fn, n: int, repeats: int, device=None) -> float:
     """Median seconds per call of fn over `repeats` blocks of n calls (`bench._time`: one warm-up
     block, and a device sync after each block)."""
-    from .bench import _time
+    from . import _time
     return _time(lambda: [fn() for _ in range(n)], repeats, torch.device(device or "cpu"))[1] / n
 
 
 def env_step_s(env_id: str, repeats: int) -> tuple[float, int]:
     """(seconds per env.step with random actions, the env's time limit T)."""
-    from ..envs import make_env, max_episode_steps
+    from ...envs import make_env, max_episode_steps
     env = make_env(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -65,10 +65,10 @@ def hours(t_update: float, t_act: float, t_eval: float, t_env: float, start_step
 
 def preset_parts(preset: str, env_id: str, device, repeats: int) -> dict:
     """t_update, t_act, t_eval of one preset of this package, sized for env_id."""
-    from ..families import build_agent
-    from .bench import acting_cost, filled_replay
-    from ..config import make_config
-    from ..envs import make_env
+    from ...families import build_agent
+    from . import acting_cost, filled_replay
+    from ...config import make_config
+    from ...envs import make_env
     env = make_env(env_id)
     d, A = env.observation_space.shape[0], env.action_space.shape[0]
     env.close()
@@ -87,9 +87,9 @@ def peer_parts(algo: str, env_id: str, device, repeats: int) -> dict:
     """The same parts for a Stable-Baselines3 peer: `model.train` for one gradient step, averaged
     over one actor period (`policy_delay` steps), and `model.predict` for acting.  Not timed: the
     replay add and the rest of SB3's collection loop, so a peer's t_act is a little low."""
-    from ..config import Config
-    from ..envs import make_env
-    from .peers import hyperparameters, library_values, require
+    from ...config import Config
+    from ...envs import make_env
+    from ..peers import hyperparameters, library_values, require
     cls = require(algo)
     hp = hyperparameters(algo, env_id=env_id)
     kwargs = {k: v for k, v in library_values(hp, 1).items() if k != "action_noise"}
@@ -125,8 +125,8 @@ def cpu_name() -> str:
 def measure(presets=("td3", "sac", "td7", "td3_ofe", "ha3c", "ha3c_lstm"), peers=("sb3:sac", "sb3:td3", "sb3:tqc"),
             env_id: str = "HalfCheetah-v4", repeats: int = 5, device=None, progress=print) -> dict:
     """Hours per 1M steps of env_id for each preset and each installed peer, from one process."""
-    from ..model_io import pick_device
-    from .peers import PEERS
+    from ...model_io import pick_device
+    from ..peers import PEERS
     dev = pick_device(device)
     t_env, T = env_step_s(env_id, repeats)
     out = {"env": env_id, "steps": STEPS, "torch": torch.__version__, "threads": torch.get_num_threads(),

@@ -27,9 +27,9 @@ import socket
 import sys
 from pathlib import Path
 
-from .sweep_backends import check_ray, run_local, run_ray, try_lock
-from .sweep_grid import SweepError, build_grid, load_spec, validate
-from .sweep_index import Index, check_root, resolved_settings
+from .backends import check_ray, run_local, run_ray, try_lock
+from .grid import SweepError, build_grid, load_spec, validate
+from .index import Index, check_root, resolved_settings
 
 
 # -------------------------------------------------------------- the command

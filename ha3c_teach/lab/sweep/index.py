@@ -9,9 +9,9 @@ import threading
 import time
 from pathlib import Path
 
-from .. import results
-from ..config import make_config
-from .sweep_grid import RunSpec, SweepError
+from ... import results
+from ...config import make_config
+from .grid import RunSpec, SweepError
 
 INDEX_COLUMNS = ["run", "algo", "env", "seed", "steps", "set", "status", "action", "attempts", "exit_code",
                  "message", "log", "host", "pid", "backend", "wall_s", "final_return", "best_return", "updated"]
@@ -19,7 +19,7 @@ INDEX_COLUMNS = ["run", "algo", "env", "seed", "steps", "set", "status", "action
 
 def resolved_settings(spec: RunSpec) -> dict:
     """The values a run will use (config for presets, hyper-parameters for peers)."""
-    from . import peers
+    from .. import peers
     if spec.algo in peers.PEERS:
         return {"hyperparameters": peers.hyperparameters(spec.algo, spec.small, spec.overrides, env_id=spec.env)}
     return {"config": make_config(spec.algo, env_id=spec.env, small=spec.small, **spec.overrides).to_dict()}

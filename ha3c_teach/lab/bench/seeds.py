@@ -23,12 +23,12 @@ import time
 
 import torch
 
-from . import bench
+from .. import bench
 
 
 def _agents(preset: str, seeds: int, batch: int, device, amp: str):
     """S agents with Hopper's sizes, each with its own filled replay (`bench._agent_and_replay`)."""
-    pkg = sys.modules[__package__.rpartition(".")[0]]          # the package (ha3c_teach), not its lab
+    pkg = sys.modules[__name__.partition(".")[0]]          # the package (ha3c_teach), not its lab
     return tuple(zip(*[bench._agent_and_replay(pkg, preset, batch, device, amp) for _ in range(seeds)]))
 
 
@@ -45,7 +45,7 @@ def _rate(fn, updates_per_call: int, seconds: float) -> float:
 
 def one_process(preset: str, seeds: int, batch: int, stacked: bool, seconds: float, device="cpu", amp="off") -> float:
     """Updates per second summed over `seeds` agents in one process, stacked or one after the other."""
-    from .multiseed import Stacked
+    from ..multiseed import Stacked
     agents, replays = _agents(preset, seeds, batch, device, amp)
     if stacked and seeds > 1:
         runner = Stacked(agents)
@@ -56,7 +56,7 @@ def one_process(preset: str, seeds: int, batch: int, stacked: bool, seconds: flo
 def processes(preset: str, seeds: int, batch: int, threads: int, seconds: float, amp="off") -> float:
     """S single-seed processes started together; the sum of their rates."""
     per = max(1, threads // seeds)
-    code = ("import sys, torch; torch.set_num_threads(int(sys.argv[1])); from ha3c_teach.lab import bench_seeds; "
+    code = ("import sys, torch; torch.set_num_threads(int(sys.argv[1])); from ha3c_teach.lab.bench import seeds as bench_seeds; "
             "print(bench_seeds.one_process(sys.argv[2], 1, int(sys.argv[3]), False, float(sys.argv[4]), amp=sys.argv[5]))")
     env = dict(os.environ, OMP_NUM_THREADS=str(per))
     procs = [subprocess.Popen([sys.executable, "-c", code, str(per), preset, str(batch), str(seconds), amp],
@@ -73,8 +73,8 @@ def processes(preset: str, seeds: int, batch: int, threads: int, seconds: float,
 def run(presets=("ha3c",), seeds: int = 4, batches=(256,), seconds: float = 20.0, device="cpu", amp="off",
         progress=print) -> dict:
     """`bench --seeds S`: stacked, in turn and separate processes, per preset and batch."""
-    from ..model_io import pick_device
-    from ..results import machine
+    from ...model_io import pick_device
+    from ...results import machine
     from .running_time import cpu_name
     device = pick_device(device)
     if seeds < 2:
@@ -109,5 +109,5 @@ def format_table(res: dict) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":                       # a quick look: python -m ha3c_teach.lab.bench_seeds
+if __name__ == "__main__":                       # a quick look: python -m ha3c_teach.lab.bench.seeds
     print(json.dumps(run(seconds=5.0), indent=1))

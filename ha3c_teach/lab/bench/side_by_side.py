@@ -19,9 +19,9 @@ HOWS = ("torch default", "shared (default)")
 def worker(preset: str, batch: int, seconds: float, how: str) -> dict:
     """One timed loop (in a process of its own): waits for "go" on stdin after printing "ready"."""
     import torch
-    from .. import threads
-    from . import bench
-    pkg = sys.modules[__package__.rpartition(".")[0]]
+    from ... import threads
+    from .. import bench
+    pkg = sys.modules[__name__.partition(".")[0]]
     policy = threads.ThreadPolicy(threads.DEFAULT if how == HOWS[0] else None)
     with policy:
         agent, rb = bench._agent_and_replay(pkg, preset, batch, torch.device("cpu"), "off")
@@ -39,7 +39,7 @@ def worker(preset: str, batch: int, seconds: float, how: str) -> dict:
 
 def at_once(n: int, preset: str, batch: int, seconds: float, how: str) -> list[dict]:
     """n worker processes timed together -> their results."""
-    code = ("import json, sys; from ha3c_teach.lab import bench_threads as b; "
+    code = ("import json, sys; from ha3c_teach.lab.bench import side_by_side as b; "
             "print(json.dumps(b.worker(sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4])))")
     procs = [subprocess.Popen([sys.executable, "-c", code, preset, str(batch), str(seconds), how],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for _ in range(n)]
@@ -61,9 +61,9 @@ def at_once(n: int, preset: str, batch: int, seconds: float, how: str) -> list[d
 def run(presets=("ha3c",), n: int = 2, batches=None, seconds: float = 10.0, progress=print) -> dict:
     """For each preset and batch (default: 64, the small budget's, and the preset's own): one
     process alone and n at once, with torch's default threads and with the package's rule."""
-    from .. import threads
-    from ..config import SMALL_BUDGET, make_config
-    from ..results import machine
+    from ... import threads
+    from ...config import SMALL_BUDGET, make_config
+    from ...results import machine
     from .running_time import cpu_name
     if n < 2:
         raise ValueError(f"--side-by-side {n} must be >= 2 (processes at once)")

@@ -10,7 +10,7 @@ import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from ..config import PRESETS, Config, make_config
+from ...config import PRESETS, Config, make_config
 
 
 SPEC_FORMAT = "ha3c_teach sweep run 1"
@@ -286,8 +286,8 @@ def build_grid(args) -> Grid:
 def validate(grid: Grid) -> None:
     """Refuse, before any run starts, what would fail in every run: an unknown algo or
     env, a config value that no run of that algo can take."""
-    from . import peers
-    from ..envs import make_env
+    from .. import peers
+    from ...envs import make_env
     for algo in grid.algos:
         if algo not in PRESETS and algo not in peers.PEERS:
             raise SweepError(f"unknown algo {algo!r} in --algos; choose from {', '.join(list(PRESETS) + list(peers.PEERS))}")
