@@ -1,6 +1,7 @@
 """The package's layers: the algorithm (the modules at the top of ha3c_teach, and toys/) never
-imports the lab or the course, the lab never imports the course, and no module imports itself
-back through others (no import circle, lazy imports inside functions included)."""
+imports the lab or the course, the lab never imports the course (but for its command line, the one door to every
+command, `class` included), and no module imports itself back through others (no import circle, lazy imports
+inside functions included)."""
 import ast
 from pathlib import Path
 
@@ -52,6 +53,7 @@ def layer(name: str) -> str:
 
 
 ALLOWED = {"algorithm": {"algorithm"}, "lab": {"algorithm", "lab"}, "course": {"algorithm", "lab", "course"}}
+DOORS = {"ha3c_teach.lab.cli": {"algorithm", "lab", "course"}}     # the command line hands each command to its layer
 
 
 def test_the_module_list_is_read():
@@ -62,8 +64,9 @@ def test_the_module_list_is_read():
 
 @pytest.mark.parametrize("name", sorted(set(MODULES) - ENTRY))
 def test_a_layer_imports_only_downward(name):
-    wrong = sorted(m for m in imports(name) if layer(m) not in ALLOWED[layer(name)])
-    assert not wrong, f"{name} ({layer(name)}) imports {wrong}: the {layer(name)} may import only {sorted(ALLOWED[layer(name)])}"
+    allowed = DOORS.get(name, ALLOWED[layer(name)])
+    wrong = sorted(m for m in imports(name) if layer(m) not in allowed)
+    assert not wrong, f"{name} ({layer(name)}) imports {wrong}: the {layer(name)} may import only {sorted(allowed)}"
 
 
 def test_no_import_circle():
