@@ -20,12 +20,13 @@ _CROSSQ_MUJOCO = dict(buffer_size=1_000_000, learning_rate=1e-3, learning_starts
 _SAC_BIPEDAL = dict(learning_rate=7.3e-4, buffer_size=300_000, batch_size=256, ent_coef="auto", gamma=0.98, tau=0.02,
                     train_freq=64, gradient_steps=64, learning_starts=10_000, use_sde=True,
                     policy_kwargs=dict(log_std_init=-3, net_arch=[400, 300], use_expln=True))
+# The zoo gives SAC and TQC the same MountainCarContinuous-v0 entry (gSDE exploration).
+_SDE_MOUNTAINCAR = dict(learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1, train_freq=32,
+                        gradient_steps=32, gamma=0.9999, tau=0.01, learning_starts=0, use_sde=True,
+                        policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64], use_expln=True))
 ZOO_TABLE: dict[str, dict[str, dict]] = {
     "sac": {
-        "MountainCarContinuous-v0": dict(learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1,
-                                         train_freq=32, gradient_steps=32, gamma=0.9999, tau=0.01, learning_starts=0,
-                                         use_sde=True,
-                                         policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64], use_expln=True)),
+        "MountainCarContinuous-v0": _SDE_MOUNTAINCAR,
         "Pendulum-v1": dict(learning_rate=1e-3),
         "LunarLanderContinuous-v3": dict(batch_size=256, learning_rate="lin_7.3e-4", buffer_size=1_000_000,
                                          ent_coef="auto", gamma=0.99, tau=0.01, train_freq=1, gradient_steps=1,
@@ -55,10 +56,7 @@ ZOO_TABLE: dict[str, dict[str, dict]] = {
         "Walker2d-v4": _TD3_MUJOCO, "Humanoid-v4": _TD3_MUJOCO, "Swimmer-v4": dict(_TD3_MUJOCO, gamma=0.9999),
     },
     "tqc": {
-        "MountainCarContinuous-v0": dict(learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1,
-                                         train_freq=32, gradient_steps=32, gamma=0.9999, tau=0.01, learning_starts=0,
-                                         use_sde=True,
-                                         policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64], use_expln=True)),
+        "MountainCarContinuous-v0": _SDE_MOUNTAINCAR,
         "Pendulum-v1": dict(learning_rate=1e-3),
         "LunarLanderContinuous-v3": dict(learning_rate="lin_7.3e-4", buffer_size=1_000_000, batch_size=256,
                                          ent_coef="auto", gamma=0.99, tau=0.01, train_freq=1, gradient_steps=1,
