@@ -104,10 +104,13 @@ def write_api(app) -> None:
         title = GROUPS.get(group, f"{PACKAGE}.{group}")
         lines += [f"## {title}", "", "```{toctree}", ":maxdepth: 1", ""] + groups[group] + ["```", ""]
         for name in groups[group]:
-            # A package's page holds its docstring; what it re-exports is documented on its module's page.
-            package = (_root(app) / Path(*name.split("."))).is_dir()
+            # A package's page holds its docstring, and its members only where its __init__ defines some (the
+            # lab's sweep/, report/, bench/ hold their command there); what a package re-exports is documented on
+            # its module's page.
+            folder = _root(app) / Path(*name.split("."))
+            reexports = folder.is_dir() and not re.search(r"^(def|class) [A-Za-z]", (folder / "__init__.py").read_text(), re.M)
             _write(out / f"{name}.rst", f"{name}\n{'=' * len(name)}\n\n.. automodule:: {name}\n"
-                   + ("   :no-members:\n" if package else ""))
+                   + ("   :no-members:\n" if reexports else ""))
     _write(out / "index.md", "\n".join(lines))
     keep = {f"{n}.rst" for g in groups.values() for n in g} | {"index.md"}
     for old in out.iterdir():                          # a module that moved or went away loses its page
