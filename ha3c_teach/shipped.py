@@ -151,7 +151,7 @@ def plan_course(dest: Path, files: dict[str, bytes], force: bool = False) -> dic
     for release in manifest["releases"]:
         for name, digest in release["files"].items():
             known.setdefault(name, set()).add(digest)
-    for folder_name in sorted({str(PurePosixPath(n).parent) for n in files} - {"."}):
+    for folder_name in sorted({str(q) for n in files for q in PurePosixPath(n).parents} - {"."}):
         kind = _kind(dest / folder_name)
         if kind not in (None, "dir"):
             raise HandoutError(f"{dest / folder_name} is {'a link' if kind == 'link' else 'not a folder'}; the course "
@@ -200,7 +200,7 @@ def _stage(path: Path, data: bytes) -> Path:
     return tmp
 
 
-def write_course(dest: Path | str, force: bool = False) -> dict:
+def write_course(dest: Path | str, force: bool = False, files: dict[str, bytes] | None = None) -> dict:
     """Write the course's notebooks, their solutions and a README into `dest` (made if missing), and
     record what was written in its manifest (MANIFEST).  A file still as a release wrote it is
     replaced; a changed one is kept, with the new version beside it, or with `force` moved into a
@@ -209,13 +209,15 @@ def write_course(dest: Path | str, force: bool = False) -> dict:
     replaced, so a folder that cannot be written gets nothing (HandoutError, one line).
     A new version offered beside a file in an earlier run is removed once it is in place (it is
     still as this package wrote it).  Returns {action: [names]} (plan_course's actions), "beside":
-    {name: new version's name}, "backup": the backup folder or None, and "removed": [names]."""
+    {name: new version's name}, "backup": the backup folder or None, and "removed": [names].
+    `files` ({name: bytes}) writes another set of files the same way (the instructor's course folder,
+    course.classroom); by default course_files()."""
     if not str(dest).strip():
         raise ValueError("give a folder for the notebooks (an empty name; for the current folder, give .)")
     dest = Path(dest)
     if dest.exists() and not dest.is_dir():
         raise NotADirectoryError(f"{dest} is a file; give a folder for the notebooks; nothing was written")
-    files = course_files()
+    files = course_files() if files is None else files
     try:
         plan = plan_course(dest, files, force)
     except OSError as e:
@@ -232,7 +234,8 @@ def write_course(dest: Path | str, force: bool = False) -> dict:
     replaced = sorted(name for name, a in actions.items() if a == "replace")
     made, staged = [], {}
     try:
-        for folder_path in [*reversed(dest.absolute().parents), dest] + sorted({(dest / n).parent for n in writes}):
+        inside = sorted({dest / q for n in writes for q in PurePosixPath(n).parents if str(q) != "."})
+        for folder_path in [*reversed(dest.absolute().parents), dest] + inside:
             if not folder_path.is_dir():
                 folder_path.mkdir()
                 made.append(folder_path)

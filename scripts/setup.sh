@@ -15,9 +15,10 @@ python -m pip install --quiet -e ".[test,box2d,dmc]"
 # UMAP's numba kernels compile once and are cached on disk: on the other core, while the rest installs.
 python -c "from ha3c_teach.course import state_maps; state_maps.warm_up()" >/dev/null 2>&1 & warm=$!
 # The extras for sweeps, peers and statistics (docs/sweeps.md): sb3, stats (rliable with
-# pandas < 3), ray, tensorboard; about 45 s more on a fresh venv.  Arguments name more extras
-# to install in the same step (scripts/test.sh: docs, for the website).
-extras="sb3,stats,ray,tensorboard"
+# pandas < 3), ray, tensorboard; class: nbgrader, for `class DIR` (docs/teaching.md); about 45 s
+# more on a fresh venv.  Arguments name more extras to install in the same step (scripts/test.sh:
+# docs, for the website).
+extras="sb3,stats,ray,tensorboard,class"
 for e in "$@"; do extras="$extras,$e"; done
 python -m pip install --quiet -e ".[$extras]"
 python -m ipykernel install --sys-prefix --name python3 >/dev/null

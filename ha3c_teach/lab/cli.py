@@ -131,6 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     from . import sweep
     sweep.add_parser(sub, _add_config_options)
     report.add_parser(sub)
+    from ..course import classroom
+    classroom.add_parser(sub)
     return p
 
 
@@ -251,13 +253,20 @@ def cmd_report(args) -> int:
     return cmd_report(args)
 
 
+def cmd_class(args) -> int:
+    """`class`: the instructor's nbgrader course folder (course/classroom.py)."""
+    from ..course.classroom import cmd_class
+    return cmd_class(args)
+
+
 def main(argv=None) -> int:
     """Run one command; bad input gives one line on stderr and exit code 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info,
-                "sweep": cmd_sweep, "report": cmd_report, "notebooks": cmd_notebooks}[args.command](args)
+                "sweep": cmd_sweep, "report": cmd_report, "notebooks": cmd_notebooks,
+                "class": cmd_class}[args.command](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
