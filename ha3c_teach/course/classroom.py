@@ -54,6 +54,7 @@ class Exercise:
 
     @property
     def grade_id(self) -> str:
+        """The name of its test cell in nbgrader's gradebook (exercise_A, ...)."""
         return f"exercise_{self.letter}"
 
 

@@ -74,6 +74,7 @@ class ExerciseCsvExport(ExportPlugin):
     """`nbgrader export`: one row per student, one column per exercise (default file grades.csv)."""
 
     def export(self, gradebook: Gradebook) -> None:
+        """Write gradebook_rows to --to (grades.csv), limited to --assignment and --student where given."""
         dest = self.to or "grades.csv"
         header, rows = gradebook_rows(gradebook, [str(a) for a in self.assignment], [str(s) for s in self.student])
         self.log.info("Exporting one row per student, one column per exercise, to %s", dest)
