@@ -4,6 +4,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -75,6 +76,24 @@ def test_peer_bad_input_is_one_line(args, message, capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("held,message", [
+    ("run.json", "already holds a run; choose another --out"),
+    ("state.pt", "already holds a run; choose another --out"),          # a preset's run: no --resume offered
+    ("evaluations.csv", "holds evaluations.csv, which is not this package's run"),
+    ("seed0/state.pt", "holds the seed folders of a many-seeds run"),
+])
+def test_a_peers_out_is_checked_as_a_presets(held, message, capsys, tmp_path):
+    """A peer writes evaluations.csv and run.json as a preset does, so its --out is refused for the same files, in
+    one line, and nothing there is touched."""
+    f = tmp_path / "x" / held
+    f.parent.mkdir(parents=True)
+    f.write_text("mine")
+    assert main(["train", "--algo", "sb3:sac", "--env", "InvertedPendulum-v4", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "--resume" not in err[0], err
+    assert f.read_text() == "mine" and len(list((tmp_path / "x").rglob("*"))) == len(Path(held).parts)
 
 
 def test_peers_join_a_sweep_like_presets(tmp_path, capsys):

@@ -3,7 +3,7 @@
 `plan` turns the options into run requests once: the defaults set here alone (`DEFAULTS`), the
 threads, device and precision resolved once, `--out` and a resume checked once.  A request is a
 `loop.Trainer` (one per seed: one seed is a list of one), a Trainer rebuilt from a state.pt (a
-resume), or a `peers.PeerRun` (a Stable-Baselines3 peer).  `run` then runs them: one Trainer in its
+resume), or a Stable-Baselines3 peer's (what builds its `peers.PeerRun`).  `run` then runs them: one Trainer in its
 own loop, many seeds stacked by `multiseed.train_seeds`, a peer in its library's loop.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ class Plan:
     trainers: list
     root: Path | None
     many: bool = False
-    peer: object | None = None           # a peers.PeerRun
+    peer: object | None = None           # a peer's request: builds its peers.PeerRun (under the thread policy)
     threads: int | None = None
     stack: bool = True
     progress: bool = True
@@ -138,7 +138,9 @@ def _resumed(args, overrides: dict, many: bool, common: dict, command: str) -> l
 
 
 def _peer(args, overrides: dict, device, command: str):
-    """A peer run (`--algo sb3:...`): its --out checked as a preset's, never resumed."""
+    """A peer run's request (`--algo sb3:...`): its --out checked as a preset's, never resumed; what it returns
+    builds the run (the library's model and envs), which `run` calls under the thread policy that trains it."""
+    from functools import partial
     from .peers import PEERS, PeerRun
     check_out(args.out, resumable=False)
     if args.algo not in PEERS:
@@ -146,8 +148,9 @@ def _peer(args, overrides: dict, device, command: str):
     if args.resume is not None:
         raise ValueError(f"--resume: {args.algo} runs do not resume (the library keeps no resumable state here); "
                          "start the run again with --out")
-    return PeerRun(args.algo, args.env or DEFAULTS["env"], DEFAULTS["steps"] if args.steps is None else args.steps,
-                   seed=args.seed or DEFAULTS["seed"], out=args.out, small=args.small,
+    return partial(PeerRun, args.algo, args.env or DEFAULTS["env"],
+                   DEFAULTS["steps"] if args.steps is None else args.steps,
+                   seed=DEFAULTS["seed"] if args.seed is None else args.seed, out=args.out, small=args.small,
                    overrides={k: v for k, v in overrides.items() if v is not None}, device=device,
                    progress=not args.no_progress, tensorboard=args.tensorboard, command=command)
 
@@ -206,8 +209,8 @@ def _run_seeds(p: Plan) -> int:
 
 def _run_peer(p: Plan) -> int:
     from ..threads import ThreadPolicy
-    run_ = p.peer
     with ThreadPolicy(p.threads, moves=False):    # decided at the start: SB3's loop is not ours to tick
+        run_ = p.peer()
         rows = run_.run()
     if run_.stopped:
         print(f"stopped at step {run_.t}; {run_.algo} runs do not resume: start again with a new --out")
@@ -245,7 +248,7 @@ def check_out(out, folders=(".",), resumable: bool = True) -> None:
         raise ValueError("--out '' names no folder (it would be the current one); give a folder for the run")
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"--out {out} is a file, not a folder; choose a folder for the run")
-    if not resumable and (out / "run.json").exists():
+    if not resumable and ((out / "run.json").exists() or (out / "state.pt").exists()):
         raise FileExistsError(f"{out} already holds a run; choose another --out")
     inside = next((d for d in out.resolve().parents if (d / "run.json").exists()), None)
     if inside is not None:
