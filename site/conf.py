@@ -80,4 +80,4 @@ copybutton_exclude = ".linenos, .gp, .go"
 
 # Warnings are errors (scripts/site.sh passes -W --keep-going -n).  None is silenced: a docstring that is not clean
 # reStructuredText is shown as written (_ext/ha3c_site.py, plain_docstrings) rather than hiding its warnings.
-nitpick_ignore_regex = [(r"py:.*", r"(torch|np|numpy|nn|gym|gymnasium|pd|plt)\..*")]
+nitpick_ignore_regex = [(r"py:.*", r"(torch|np|numpy|nn|gym|gymnasium|pd|plt|nbgrader)\..*")]
