@@ -360,3 +360,52 @@ def test_report_figures_onto_a_file_and_plot_out_a_folder(tmp_path, capsys):
     for out, written in (("pics", "pics/learning_curves.png"), ("curves", "curves.png"), ("c.png", "c.png")):
         assert main(["plot", str(tmp_path / "runs"), "--out", str(tmp_path / out)]) == 0
         assert capsys.readouterr().out.strip() == f"wrote {tmp_path / written}" and (tmp_path / written).stat().st_size
+
+
+def test_report_sets_the_papers_number_beside_a_group_and_says_what_its_seeds_detect(tmp_path, capsys):
+    """`report --paper --power`: Table 1's Hopper row beside runs scored at 300K (and none beside a preset the paper
+    has no row for), and for the pair, the smallest difference its seeds detect and the seeds the paper's gap needs,
+    both power.py's numbers at the runs' own spreads; the JSON carries the same."""
+    import json
+    from ha3c_teach.lab.cli import main
+    from ha3c_teach.lab.report import power
+    best = {"ha3c": [3500.0, 3700.0, 3620.0], "td7": [3300.0, 3260.0, 3380.0], "no_aug": [3000.0, 3100.0, 2900.0]}
+    for algo, values in best.items():
+        for s, v in enumerate(values):
+            _fake_run(tmp_path, f"{algo}{s}", algo, s, [0.0, v, v - 50], step=150_000)      # evaluations at 0, 150K, 300K
+    args = ["report", str(tmp_path), "--no-figures", "--paper", "--power", "--score", "best", "--reps", "50",
+            "--compare", "ha3c,td7"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    row = {a: next(line for line in out.splitlines() if f" {a} " in line) for a in best}
+    assert "3607 ± 106 (Table 1, 300K)" in row["ha3c"] and "3323 ± 60 (Table 1, 300K)" in row["td7"]
+    assert " none " in row["no_aug"] + " "
+    want = power.what_seeds_detect(best["ha3c"], best["td7"], 0.05, paper_gap=3607 - 3323)
+    assert want["difference"] is not None and want["paper_gap_seeds_needed"] is not None
+    assert f"a true difference of {want['difference']:.1f} or more" in out
+    assert f"the paper's gap, 284, needs {want['paper_gap_seeds_needed']} seeds per agent" in out
+    assert main(args + ["--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    g = {x["algorithm"]: x for x in summary["groups"]}
+    assert g["ha3c"]["paper"]["mean"] == 3607 and g["no_aug"]["paper"] is None
+    assert summary["probability_of_improvement"][0]["detectable"] == want
+    # scored at 150K, no row of Table 1 is the paper's number there; the final score says nothing of the paper's gap
+    assert main(args[:-2] + ["--step", "150000"]) == 0
+    assert "(Table 1" not in capsys.readouterr().out
+    assert main(["report", str(tmp_path), "--no-figures", "--paper", "--power", "--reps", "50", "--compare", "ha3c,td7"]) == 0
+    out = capsys.readouterr().out
+    assert "3607 ± 106" in out and "a true difference of" in out and "paper's gap" not in out
+
+
+def test_what_seeds_detect_is_power_py_at_the_sample_spreads():
+    from ha3c_teach.lab.report import power
+    x, y = [3500.0, 3700.0, 3620.0, 3580.0], [3300.0, 3260.0, 3380.0]
+    d = power.what_seeds_detect(x, y, 0.05, paper_gap=-284)
+    sx, sy = np.std(x, ddof=1), np.std(y, ddof=1)
+    assert d["sd"] == [sx, sy] and d["n"] == [4, 3]
+    assert d["difference"] == power.detectable_difference(sx, sy, 4, 3)
+    assert d["paper_gap"] == -284 and d["paper_gap_seeds_needed"] == power.seeds_needed(284, sx, sy, max_seeds=30)
+    assert power.what_seeds_detect([1.0], y)["difference"] is None                      # one seed: no spread
+    assert power.what_seeds_detect([1.0, 1.0], [2.0, 2.0])["difference"] is None        # no spread at all
+    far = power.what_seeds_detect([0.0, 1000.0], [0.0, 1000.0], paper_gap=1.0)
+    assert far["paper_gap_seeds_needed"] is None                                        # more than MAX_SEEDS

@@ -15,8 +15,6 @@ from .. import shipped
 
 COLORS = {"ha3c": "tab:red", "no_aug": "tab:blue", "copy_aug": "tab:purple", "concat_aug": "tab:brown",
           "td7": "tab:green", "td3": "tab:gray"}
-PAPER_NAMES = {"ha3c": "HA3C", "td7": "TD7", "td3": "TD3", "no_aug": "No Aug."}
-PAPER_METRIC = "average highest return"        # every table's metric (docs/decisions.md D18)
 
 
 def __getattr__(name: str):
@@ -54,49 +52,8 @@ def group_runs(runs: list[dict], env_id: str | None = None) -> dict:
 
 # Every confidence interval comes from report.py (docs/decisions.md D30); these names stay for callers of plots.
 from .report.statistics import difference_ci, mean_ci  # noqa: E402,F401
-
-
-def paper_results() -> dict:
-    """The paper's Tables 1 and 6-10 (ha3c_teach/lab/paper_results.json, installed with the package)."""
-    from importlib.resources import files
-    return json.loads(files("ha3c_teach.lab").joinpath("paper_results.json").read_text())
-
-
-def paper_numbers(env: str, step: str = "300K", table: str = "1") -> dict:
-    """{algorithm: (mean, std)} from the paper's table for one env ("Hopper", ...)."""
-    d = paper_results()
-    t = next(t for t in d["tables"] if t["table"] == table)
-    return {r["algorithm"]: (r["mean"], r["std"]) for r in t["rows"] if r["env"] == env and r["step"] == step}
-
-
-def paper_reference(env_id: str) -> dict | None:
-    """Where the paper reports an env id (docs/decisions.md D27): {"table", "env" (the table's
-    name for it), "steps" (its time steps, earliest first), "version" (what the paper ran)},
-    or None.  MuJoCo ids -> Table 1 (the paper ran -v4), BipedalWalker(-Hardcore)-v3 -> Table 6
-    (one number per env at the end of its runs; the paper does not give the step),
-    dm_control/<domain>-<task>-v0 and dmc:<domain>-<task> -> Table 7 (400K and 1M)."""
-    import re
-    from ..envs import DMC_NAMESPACE, resolve_env_id
-    real = resolve_env_id(env_id)
-    base = re.sub(r"-v\d+$", "", real.split("/")[-1])
-    if real.startswith(DMC_NAMESPACE):
-        table, env, version = "7", base, "DeepMind Control suite"
-    elif base.startswith("BipedalWalker"):
-        table, env, version = "6", "BipedalWalker-hardcore" if base == "BipedalWalkerHardcore" else base, "version not stated"
-    else:
-        table, env, version = "1", base, "the -v4 envs"
-    t = next(t for t in paper_results()["tables"] if t["table"] == table)
-    steps = list(dict.fromkeys(r["step"] for r in t["rows"] if r["env"] == env))
-    if not steps:
-        return None
-    steps.sort(key=lambda s: float("inf") if s == "final" else float(s[:-1]) * (1e6 if s[-1] == "M" else 1e3))
-    return {"table": table, "env": env, "steps": steps, "version": version}
-
-
-def paper_label(algorithm: str, ref: dict, step: str) -> str:
-    """E.g. 'paper HA3C, Table 7, average highest return at 400K steps: 713'-style text (without the number)."""
-    when = "at the end of its runs (step not stated)" if step == "final" else f"at {step} steps"
-    return f"paper {algorithm}, Table {ref['table']}, {PAPER_METRIC} {when}"
+# The paper's tables are read in report/paper.py; these names stay for callers of plots.
+from .report.paper import PAPER_METRIC, PAPER_NAMES, paper_label, paper_numbers, paper_reference, paper_results  # noqa: E402,F401
 
 
 def plot_learning_curves(groups: dict, ax=None, title: str | None = None, paper_env: str | None = None,

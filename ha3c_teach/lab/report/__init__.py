@@ -26,14 +26,19 @@ from ...results import load_runs
 from .reading import average_highest_return, collect
 from .statistics import (DEFAULT_REPS, difference_ci, interval_estimates, normalised_score, performance_profiles,
                          probability_of_improvement, t_interval)
+from .paper import paper_row
+from .power import what_seeds_detect
 from .tables import format_table, write_figures
 
 
 def summarize(runs: list[dict], step: int | None = None, score: str = "final", compare=None, reps: int = DEFAULT_REPS,
-              level: float = 0.95, seed: int = 0, profile_taus: int = 41, normalise=None) -> dict:
+              level: float = 0.95, seed: int = 0, profile_taus: int = 41, normalise=None, paper: bool = False,
+              power: bool = False) -> dict:
     """Everything `report` prints, as one JSON-able dict.  normalise: ((env, algorithm) of the memoryless
     run, (env, algorithm) of the full-state run): every other algorithm on the memoryless run's env gets
-    its `normalised_score`."""
+    its `normalised_score`.  paper: each group gets the paper's number where its table has one at the group's
+    env, algorithm and step (`paper.paper_row`; else None).  power: each compared pair gets `detectable` (`power.what_seeds_detect`; the seeds the
+    paper's gap would need only with score "best", the paper's own measure)."""
     if score not in ("final", "best"):
         raise ValueError(f"--score {score!r} must be final or best")
     groups = collect(runs, step)
@@ -51,7 +56,8 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
                                   "average_highest_return": average_highest_return(g["best"]),
                                   "final_return": {"mean": float(g["final"].mean()), "std": float(g["final"].std())},
                                   "mean_t": t_interval(g[score], level),
-                                  **ests[f"{env}|{algo}"]})
+                                  **ests[f"{env}|{algo}"],
+                                  **({"paper": paper_row(env, algo, g["step"])} if paper else {})})
     envs = sorted({e for e, _ in groups})
     for env in envs:
         algos = sorted(a for e, a in groups if e == env)
@@ -59,7 +65,13 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
         for x, y in pairs:
             p = probability_of_improvement(groups[(env, x)][score], groups[(env, y)][score], reps, level, seed)
             diff = dict(zip(("point", "low", "high"), difference_ci(groups[(env, x)][score], groups[(env, y)][score], level)))
-            summary["probability_of_improvement"].append({"env": env, "x": x, "y": y, **p, "welch_difference": diff})
+            entry = {"env": env, "x": x, "y": y, **p, "welch_difference": diff}
+            if power:
+                rows = [paper_row(env, a, groups[(env, a)]["step"]) for a in (x, y)]
+                gap = rows[0]["mean"] - rows[1]["mean"] if score == "best" and all(rows) else None   # the paper's score
+                entry["detectable"] = what_seeds_detect(groups[(env, x)][score], groups[(env, y)][score], round(1 - level, 12),
+                                                        paper_gap=gap)
+            summary["probability_of_improvement"].append(entry)
         summary["profiles"][env] = performance_profiles(
             {a: groups[(env, a)][score] for a in algos},
             taus=np.linspace(min(groups[(env, a)][score].min() for a in algos),
@@ -115,6 +127,11 @@ def add_parser(sub) -> None:
     r.add_argument("--figures", type=Path, default=Path("report"), metavar="DIR",
                    help="folder for the figures (default ./report)")
     r.add_argument("--no-figures", action="store_true", help="write no figures")
+    r.add_argument("--paper", action="store_true", help="the paper's number beside each group, where its table has "
+                   "one at the group's env, algorithm and step (Table 1: 300K or 3M steps)")
+    r.add_argument("--power", action="store_true", help="for each compared pair, the smallest difference its seeds "
+                   "detect (Welch's test at the report's level, 80%% power, the groups' own spreads) and, with "
+                   "--paper, the seeds per agent the paper's gap would need")
     r.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
 
 
@@ -147,7 +164,7 @@ def cmd_report(args) -> int:
     if missing:
         raise ValueError(f"--compare: no runs labelled {missing[0]!r}; the labels are {', '.join(sorted(labels))}")
     summary = summarize(runs, step=args.step, score=args.score, compare=compare, reps=args.reps, level=args.level,
-                        seed=args.seed, normalise=normalise)
+                        seed=args.seed, normalise=normalise, paper=args.paper, power=args.power)
     if not args.no_figures:
         summary["figures"] = write_figures(summary, args.figures)
     if args.json:

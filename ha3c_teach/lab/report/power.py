@@ -80,3 +80,25 @@ def expected_interval_half_width(sd_a: float, sd_b: float, n_a: int, n_b: int, a
     va, vb = sd_a ** 2 / n_a, sd_b ** 2 / n_b
     df = (va + vb) ** 2 / (va ** 2 / (n_a - 1) + vb ** 2 / (n_b - 1))
     return float(stats.t.ppf(1 - alpha / 2, df) * np.sqrt(va + vb))
+
+
+MAX_SEEDS = 30          # `what_seeds_detect` looks no further for the seeds a gap needs (None: more than this)
+
+
+def what_seeds_detect(x, y, alpha: float = 0.05, paper_gap: float | None = None, power: float = 0.8) -> dict:
+    """What a comparison of the scores x and y (one per seed) can detect, at their own sample spreads: the smallest
+    true difference of means that Welch's test at level alpha finds with probability `power` at these numbers of
+    seeds ("difference"), and the seeds per agent that `paper_gap` (another source's difference) would need at
+    these spreads (None: more than MAX_SEEDS).  One seed, or no spread in either group: nothing to simulate."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    sx, sy = (float(v.std(ddof=1)) if len(v) > 1 else float("nan") for v in (x, y))
+    out = {"power": power, "alpha": alpha, "sd": [sx, sy], "n": [len(x), len(y)], "difference": None,
+           "paper_gap": None, "paper_gap_seeds_needed": None, "max_seeds": MAX_SEEDS}
+    if min(len(x), len(y)) < 2 or sx + sy == 0:
+        return out
+    out["difference"] = detectable_difference(sx, sy, len(x), len(y), power=power, alpha=alpha)
+    if paper_gap:
+        out["paper_gap"] = float(paper_gap)
+        out["paper_gap_seeds_needed"] = seeds_needed(abs(paper_gap), sx, sy, power=power, alpha=alpha,
+                                                     max_seeds=MAX_SEEDS)
+    return out

@@ -16,10 +16,16 @@ def format_table(summary: dict) -> str:
     head = ["env", "algorithm", "seeds", "step", "avg highest return", f"{s}: mean [{pct} t CI]",
             f"{s}: IQM [{pct} bootstrap CI]"]
     rows = []
+    paper = any("paper" in g for g in summary["groups"])
+    if paper:
+        head.insert(5, "paper's avg highest")
     for g in summary["groups"]:
         ahr = g["average_highest_return"]
         rows.append([g["env"], g["algorithm"], str(len(g["seeds"])), str(g["step"]), f"{ahr['mean']:.1f} ± {ahr['std']:.1f}",
                      _est(g["mean_t"]), _est(g["iqm"])])
+        if paper:
+            p = g.get("paper")
+            rows[-1].insert(5, f"{p['mean']:.0f} ± {p['std']:.0f} (Table {p['table']}, {p['step']})" if p else "none")
     widths = [max(len(r[i]) for r in rows + [head]) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head] + rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
@@ -37,6 +43,8 @@ def format_table(summary: dict) -> str:
             d = p["welch_difference"]
             lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]; "
                          f"mean difference {d['point']:.1f} [{d['low']:.1f}, {d['high']:.1f}] (Welch)")
+            if "detectable" in p:
+                lines.append("    " + _detectable(p["detectable"], pct))
     if summary.get("normalised_scores"):
         n0 = summary["normalised_scores"][0]
         lines.append(f"normalised {s} score, 100 (agent - {n0['memoryless']}) / ({n0['full']} - {n0['memoryless']}) "
@@ -55,6 +63,21 @@ def format_table(summary: dict) -> str:
             lines.append(f"note: {g['env']} is scored at step {g['step']}, where {g['algorithm']} ends; other runs of it "
                          f"reach step {later} (give --step to score them there)")
     return "\n".join(lines)
+
+
+def _detectable(d: dict, pct: str) -> str:
+    """The `--power` line of a pair: what its seeds detect, and the seeds the paper's gap would need."""
+    if d["difference"] is None:
+        return "what these seeds can detect: nothing to simulate from (one seed, or no spread, in a group)"
+    text = (f"{d['power']:.0%} power at {d['n'][0]} and {d['n'][1]} seeds (sd {d['sd'][0]:.1f} and {d['sd'][1]:.1f}): "
+            f"a true difference of {d['difference']:.1f} or more is found by Welch's test (its {pct} interval "
+            "leaves out 0)")
+    if d["paper_gap"] is not None:
+        need = d["paper_gap_seeds_needed"]
+        text += (f"; the paper's gap, {d['paper_gap']:.0f}, needs "
+                 + (f"{need} seeds per agent" if need else f"more than {d['max_seeds']} seeds per agent")
+                 + " at these spreads")
+    return text
 
 
 def _est(e: dict) -> str:
