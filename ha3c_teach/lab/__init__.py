@@ -7,7 +7,8 @@
     sweep/        grids of runs: the spec and grid (grid), the root's index (index), a process pool or
                   Ray (backends); the command in sweep/__init__
     report/       statistics over runs: every interval and score (statistics), run folders into scores
-                  (reading), the table and figures (tables), what few seeds can detect (power)
+                  (reading), the table and figures (tables), the paper's numbers (paper), what few seeds
+                  can detect (power)
     plots         learning curves against the paper's numbers
     final_policy  what a run's saved policy does beyond its return
     bench/        update rates (bench/__init__), seeds stacked (seeds), runs side by side

@@ -9,11 +9,13 @@ Per algorithm and task (env):
   * the probability of improvement P(X > Y) between two algorithms, with its CI;
   * performance profiles (the fraction of runs scoring above each threshold tau);
   * with --normalise, the normalised score of a partially observed task (D39).
+  * with --paper, the paper's number beside each group where its table has one; with --power,
+    what each compared pair's seeds can detect.
 
 The parts, one idea each: `statistics` (every interval and score; the notebooks import it rather
 than computing intervals themselves, D30), `reading` (run folders into groups and scores),
-`tables` (the printed table and the figures), `power` (what a comparison over few seeds can
-detect); this module assembles them (`summarize`) and holds the command.
+`tables` (the printed table and the figures), `paper` (the paper's numbers beside them), `power`
+(what a comparison over few seeds can detect); this module assembles them (`summarize`) and holds the command.
 """
 from __future__ import annotations
 
