@@ -87,16 +87,20 @@ def from_run_json(info: dict, state_loop: dict) -> dict:
 
 def describe(segments: list[dict]) -> str:
     """One line: how many pieces, on which CPUs, from which commits, e.g.
-    '4 segments on 2 CPUs (AMD EPYC x3, Intel Xeon x1), 2 commits, 31.2 h of wall time'."""
+    '4 segments on 2 CPUs known (AMD EPYC x3, Intel Xeon x1), 2 commits, 31.2 h of wall time'; a segment whose CPU
+    was not recorded (a reconstructed first one) is counted apart, not as one more CPU."""
     if not segments:
         return "no segments recorded"
     cpus: dict = {}
     for s in segments:
-        name = s.get("cpu") or "unknown CPU"          # a reconstructed first segment's CPU was not recorded
-        cpus[name] = cpus.get(name, 0) + 1
+        if s.get("cpu"):                                # a reconstructed first segment's CPU was not recorded
+            cpus[s["cpu"]] = cpus.get(s["cpu"], 0) + 1
+    unknown = sum(1 for s in segments if not s.get("cpu"))
     commits = {(s.get("commit") or "unknown").replace("+dirty", "") for s in segments}
     hours = sum(float(s.get("wall_s") or 0.0) for s in segments) / 3600
     n = len(segments)
     where = ", ".join(f"{k} x{v}" for k, v in cpus.items())
-    return (f"{n} segment{'s' * (n != 1)} on {len(cpus)} CPU{'s' * (len(cpus) != 1)} ({where}), "
+    if unknown:
+        where += ("; " if where else "") + f"{unknown} segment{'s' * (unknown != 1)} whose CPU was not recorded"
+    return (f"{n} segment{'s' * (n != 1)} on {len(cpus)} CPU{'s' * (len(cpus) != 1)} known ({where}), "
             f"{len(commits)} commit{'s' * (len(commits) != 1)}, {hours:.1f} h of wall time")

@@ -48,7 +48,7 @@ def test_a_run_made_in_three_pieces_records_three_segments_that_tile_it(tmp_path
     assert segs[-1]["training_steps_to"] == run_json(tmp_path)["training_steps"]
     assert all(s["wall_s"] > 0 and s["cpu"] and s["machine"]["cpu_count"] and s["threads"] == 1 for s in segs)
     assert len({s["pid"] for s in segs}) == 1          # one test process made all three
-    assert segments.describe(segs).startswith("3 segments on 1 CPU (")
+    assert segments.describe(segs).startswith("3 segments on 1 CPU known (")
 
 
 def test_a_piece_killed_after_its_last_save_is_marked_and_the_resume_starts_at_that_save(tmp_path):
@@ -77,7 +77,8 @@ def test_a_run_begun_before_segments_gets_its_first_one_from_run_json(tmp_path):
     first, second = run_json(tmp_path)["segments"]
     assert first["reconstructed"] and first["commit"] == "0123abc" and (first["step_from"], first["step_to"]) == (0, 150)
     assert first["wall_s"] == pytest.approx(state["loop"]["wall_s"], abs=0.01) and first["threads"] == 1
-    assert segments.describe([first, second]).startswith("2 segments on 2 CPUs (unknown CPU x1, ")
+    assert segments.describe([first, second]).startswith("2 segments on 1 CPU known (")
+    assert "; 1 segment whose CPU was not recorded), " in segments.describe([first, second])
     assert (second["step_from"], second["step_to"], second["ended"]) == (150, 300, "finished")
 
 
@@ -98,5 +99,5 @@ def test_a_state_of_another_run_is_refused_and_nothing_is_written(tmp_path, othe
 def test_describe_counts_pieces_cpus_and_commits():
     segs = [{"cpu": "AMD EPYC", "commit": "a", "wall_s": 3600.0}, {"cpu": "AMD EPYC", "commit": "a+dirty", "wall_s": 1800},
             {"cpu": "Intel Xeon", "commit": "b", "wall_s": 1800}]
-    assert segments.describe(segs) == "3 segments on 2 CPUs (AMD EPYC x2, Intel Xeon x1), 2 commits, 2.0 h of wall time"
+    assert segments.describe(segs) == "3 segments on 2 CPUs known (AMD EPYC x2, Intel Xeon x1), 2 commits, 2.0 h of wall time"
     assert segments.describe([]) == "no segments recorded"
