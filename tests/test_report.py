@@ -395,6 +395,11 @@ def test_report_sets_the_papers_number_beside_a_group_and_says_what_its_seeds_de
     assert main(["report", str(tmp_path), "--no-figures", "--paper", "--power", "--reps", "50", "--compare", "ha3c,td7"]) == 0
     out = capsys.readouterr().out
     assert "3607 ± 106" in out and "a true difference of" in out and "paper's gap" not in out
+    # without --paper, no paper's number and no paper's gap, whatever the score
+    assert main(["report", str(tmp_path), "--no-figures", "--power", "--score", "best", "--reps", "50",
+                 "--compare", "ha3c,td7"]) == 0
+    out = capsys.readouterr().out
+    assert "3607" not in out and "a true difference of" in out and "paper's gap" not in out
 
 
 def test_what_seeds_detect_is_power_py_at_the_sample_spreads():

@@ -39,8 +39,9 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
     """Everything `report` prints, as one JSON-able dict.  normalise: ((env, algorithm) of the memoryless
     run, (env, algorithm) of the full-state run): every other algorithm on the memoryless run's env gets
     its `normalised_score`.  paper: each group gets the paper's number where its table has one at the group's
-    env, algorithm and step (`paper.paper_row`; else None).  power: each compared pair gets `detectable` (`power.what_seeds_detect`; the seeds the
-    paper's gap would need only with score "best", the paper's own measure)."""
+    env, algorithm and step (`paper.paper_row`; else None).  power: each compared pair gets `detectable`
+    (`power.what_seeds_detect`; with paper and score "best", the paper's own measure, also the seeds the
+    paper's gap would need)."""
     if score not in ("final", "best"):
         raise ValueError(f"--score {score!r} must be final or best")
     groups = collect(runs, step)
@@ -49,6 +50,7 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
                                     else "best: the highest evaluation mean up to the step (D18)"),
                "groups": [], "probability_of_improvement": [], "profiles": {}}
     ests = interval_estimates({f"{e}|{a}": g[score] for (e, a), g in groups.items()}, reps=reps, level=level, seed=seed)
+    rows = {key: paper_row(key[0], key[1], g["step"]) for key, g in groups.items()} if paper else {}   # read once
     for (env, algo), g in groups.items():
         if len(g[score]) < 2:                            # a bootstrap of one seed resamples it alone: no interval
             for e in ests[f"{env}|{algo}"].values():
@@ -59,7 +61,7 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
                                   "final_return": {"mean": float(g["final"].mean()), "std": float(g["final"].std())},
                                   "mean_t": t_interval(g[score], level),
                                   **ests[f"{env}|{algo}"],
-                                  **({"paper": paper_row(env, algo, g["step"])} if paper else {})})
+                                  **({"paper": rows[(env, algo)]} if paper else {})})
     envs = sorted({e for e, _ in groups})
     for env in envs:
         algos = sorted(a for e, a in groups if e == env)
@@ -69,10 +71,10 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
             diff = dict(zip(("point", "low", "high"), difference_ci(groups[(env, x)][score], groups[(env, y)][score], level)))
             entry = {"env": env, "x": x, "y": y, **p, "welch_difference": diff}
             if power:
-                rows = [paper_row(env, a, groups[(env, a)]["step"]) for a in (x, y)]
-                gap = rows[0]["mean"] - rows[1]["mean"] if score == "best" and all(rows) else None   # the paper's score
-                entry["detectable"] = what_seeds_detect(groups[(env, x)][score], groups[(env, y)][score], round(1 - level, 12),
-                                                        paper_gap=gap)
+                px, py = rows.get((env, x)), rows.get((env, y))         # None without --paper
+                gap = px["mean"] - py["mean"] if score == "best" and px and py else None   # the paper's own score
+                entry["detectable"] = what_seeds_detect(groups[(env, x)][score], groups[(env, y)][score],
+                                                        round(1 - level, 12), paper_gap=gap)
             summary["probability_of_improvement"].append(entry)
         summary["profiles"][env] = performance_profiles(
             {a: groups[(env, a)][score] for a in algos},
