@@ -27,7 +27,8 @@ and takes torch's default.
 
 A run told its threads (`train --threads N`, `Trainer(threads=N)`, or a caller that set
 `torch.set_num_threads` itself, as the notebooks do) keeps them, on resume too, and registers
-them.  When the last run of a process ends, the process's threads are as they were before.
+them.  When the last run of a process ends, the process's threads are as they were before, and a
+command run inside a process (`cli.main`) leaves them, and the caller's choice, as it found them.
 """
 from __future__ import annotations
 
@@ -72,6 +73,21 @@ def _set(n: int) -> None:
     global _last_set
     torch.set_num_threads(n)
     _last_set = n
+
+
+@contextlib.contextmanager
+def as_found():
+    """torch's threads, and whether this module set them, put back as they were on leaving: a command
+    run inside a Python process (`cli.main([...])`, as the tests and notebooks call it) leaves that
+    process's threads as it found them, whatever `--threads` it was given."""
+    global _last_set
+    before, last = torch.get_num_threads(), _last_set
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != before:
+            torch.set_num_threads(before)
+        _last_set = last
 
 
 def _say_once(msg: str, fallback: bool = True) -> None:

@@ -12,6 +12,18 @@ def one_torch_thread():
     torch.set_num_threads(before)
 
 
+@pytest.fixture(autouse=True)
+def callers_thread(one_torch_thread):
+    """Each test starts on one thread that the caller chose: a test that left the package's own count
+    behind (`train --threads N` in-process, `threads.apply_shared`) would hand the next test of its
+    worker a sharing run, whose count then follows the other worker's runs and the machine's
+    (ha3c_teach/threads.py)."""
+    from ha3c_teach import threads
+    threads._last_set = None
+    torch.set_num_threads(1)
+    yield
+
+
 def _run_dir(tmp_path_factory):
     """The folder of this test run, shared by its xdist workers (each worker's base folder is popen-gwN inside it)."""
     base = tmp_path_factory.getbasetemp()

@@ -485,3 +485,18 @@ def test_make_agent_follows_the_same_rule(registry):
         assert torch.get_num_threads() == 2
     finally:
         other.end()
+
+
+def test_a_command_run_in_process_leaves_the_callers_threads(tmp_path):
+    """`cli.main(['train', ..., '--threads', N])` inside a process (a notebook, a test) gives the process back
+    its threads and its caller's choice: a later run in it keeps the caller's count instead of sharing by the
+    rule, whose count follows the machine's other runs (two such runs of one config then differ in the bits
+    wherever the count changes them, as TD3+OFE's batch norm does)."""
+    from ha3c_teach.lab.cli import main
+    torch.set_num_threads(1)
+    small = ["--env", "Pendulum-v1", "--algo", "td3", "--steps", "30", "--small", "--start-steps", "10",
+             "--hidden-dim", "8", "--no-progress", "--save-states", "0"]
+    assert main(["train", *small, "--threads", "2", "--out", str(tmp_path / "t")]) == 0
+    assert json.loads((tmp_path / "t" / "run.json").read_text())["torch_threads"] == 2
+    assert torch.get_num_threads() == 1
+    assert threads.ThreadPolicy().rule == "set by the caller (torch.set_num_threads)"

@@ -6,6 +6,7 @@ import sys
 from dataclasses import MISSING, fields
 from pathlib import Path
 
+from .. import threads
 from ..config import PRESETS, Config
 from .train import DEFAULTS
 
@@ -264,9 +265,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info,
-                "sweep": cmd_sweep, "report": cmd_report, "notebooks": cmd_notebooks,
-                "class": cmd_class}[args.command](args)
+        with threads.as_found():           # --threads is this command's, not the calling process's
+            return {"train": cmd_train, "plot": cmd_plot, "bench": cmd_bench, "info": cmd_info,
+                    "sweep": cmd_sweep, "report": cmd_report, "notebooks": cmd_notebooks,
+                    "class": cmd_class}[args.command](args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
