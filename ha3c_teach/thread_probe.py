@@ -3,9 +3,10 @@
 A sharing run may change its thread count during the run (threads.py) only where that cannot change what it
 computes.  Whether it can depends on the CPU's kernels as much as on the agent: a kernel that splits a sum across
 threads adds in another order at another count.  So a run asks this CPU, once per process and configuration, before
-its count may move: two updates of a fresh agent of the run's own sizes and config, from one start on one random
-replay, at 1 thread and at torch's default; the same bits for every tensor, or the run decides its count once and
-keeps it (as the SAC family always does).  It takes a second or so, and touches neither the run's agent nor any
+its count may move: the updates of a fresh agent of the run's own sizes and config that take every branch of the
+update twice (`updates`: two actor updates, which come every `policy_freq` training steps), from one start on one
+random replay, at 1 thread and at torch's default; the same bits for every tensor, or the run decides its count once
+and keeps it (as the SAC family always does).  It takes a few seconds, and touches neither the run's agent nor any
 global random stream.
 """
 from __future__ import annotations
@@ -22,8 +23,14 @@ from .config import Config
 from .families import build_agent
 from .replay import KOrderReplay
 
-UPDATES = 2          # updates compared per thread count
 TRANSITIONS = 600    # random transitions in the probe's replay (fewer than any warm-up: no OFE pre-training)
+
+
+def updates(cfg: Config) -> int:
+    """Updates compared per thread count: two actor updates (every `policy_freq`-th), the critic's and the
+    encoder's in between.  Two updates alone miss the actor where policy_freq > 2 (HA3C's is 3), and the actor's
+    gradient is where walker-run's sizes differ at 2 threads on an AMD EPYC."""
+    return max(2, 2 * cfg.policy_freq)
 
 
 def state_bytes(agent) -> list[bytes]:
@@ -44,7 +51,7 @@ def state_bytes(agent) -> list[bytes]:
 
 
 def weights_after(cfg: Config, state_dim: int, action_dim: int, counts: list[int]) -> list[list[bytes]]:
-    """For each thread count: every tensor of a fresh agent (as bytes) after UPDATES updates at that count, all
+    """For each thread count: every tensor of a fresh agent (as bytes) after `updates(cfg)` updates at that count, all
     from one start and one replay."""
     cfg = Config.from_dict({**cfg.to_dict(), "batch_size": min(cfg.batch_size, TRANSITIONS // 2)})
     before = torch.get_num_threads()
@@ -67,7 +74,7 @@ def weights_after(cfg: Config, state_dim: int, action_dim: int, counts: list[int
                 rb.load_state_dict(start[1])
                 torch.set_rng_state(start[2])
                 torch.set_num_threads(n)
-                for _ in range(UPDATES):
+                for _ in range(updates(cfg)):
                     agent.train_step(rb)
                 out.append(state_bytes(agent))
         finally:

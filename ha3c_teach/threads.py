@@ -12,8 +12,9 @@ and decides again every RECHECK_S seconds, at a safe point of its loop: a run al
 core, gives one back when a second run arrives, and takes it again when that run ends.  The
 count may change during a run only where that does not change what the run computes: where this
 CPU computes the run's update with the same bits at 1 thread and at torch's default, which the
-run asks first (thread_probe.py; on this package's AMD EPYC HA3C's, TD3's and TD7's are, TD3+OFE's
-with its batch norm is not), and run.json's segments record every change, as (step, threads).
+run asks first (thread_probe.py; on this package's AMD EPYC HA3C's, TD3's and TD7's are at Hopper's
+and Humanoid's sizes but not at walker-run's, whose actor's gradient differs, and TD3+OFE's with its
+batch norm is not), and run.json's segments record every change, as (step, threads).
 The SAC family's update is not the same bits (`count_may_move`): its runs, the runs the probe
 refuses, and loops that cannot stop to decide again (the sb3: peers) decide once when they start
 and keep that count.

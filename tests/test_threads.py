@@ -204,6 +204,29 @@ def test_a_count_moves_only_where_this_cpu_computes_the_update_with_the_same_bit
     assert same == "False" or (len(plain) == 3 and len(set(plain)) == 1), p.stdout
 
 
+@pytest.mark.parametrize("preset,state_dim,action_dim,sizes", [
+    ("ha3c", 24, 6, dict(small=True, hidden_dim=32, zs_dim=16, conv_channels=8, batch_size=16)),   # walker-run's
+    ("td7", 24, 6, {}),
+    ("ha3c", 11, 3, {}),                                                                           # Hopper's
+])
+def test_the_probes_verdict_holds_over_many_updates(preset, state_dim, action_dim, sizes, monkeypatch):
+    """The probe runs every branch of the update (two actor updates, `thread_probe.updates`): its verdict at 1
+    thread and torch's default is the one that twelve updates give.  With two updates it missed HA3C's actor
+    (policy_freq 3) and let a walker-run run's count move although its evaluations then differed."""
+    from ha3c_teach import thread_probe
+    from ha3c_teach.config import make_config
+    if threads.DEFAULT <= 1:
+        pytest.skip("torch's default is one thread here: a count cannot move")
+    cfg = make_config(preset, env_id="Hopper-v4", **sizes)
+    assert thread_probe.updates(cfg) >= 2 * cfg.policy_freq
+    thread_probe._same_bits.cache_clear()
+    verdict = thread_probe.same_bits_at_every_count(cfg, state_dim, action_dim)
+    monkeypatch.setattr(thread_probe, "updates", lambda cfg: 12)
+    one, many = thread_probe.weights_after(cfg, state_dim, action_dim, [1, threads.DEFAULT])
+    same = one == many
+    assert verdict == same, f"the probe says {verdict}, twelve updates say {same}"
+
+
 def test_the_probe_finds_the_bits_that_differ(monkeypatch):
     """The probe's comparison can fail: a kernel that adds in another order at another count is caught."""
     from ha3c_teach import thread_probe
