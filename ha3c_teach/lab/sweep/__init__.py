@@ -69,6 +69,9 @@ def add_parser(sub, add_config_options) -> None:
     s.add_argument("--tensorboard", action="store_true", help="each run logs TensorBoard scalars to its folder's "
                    "tensorboard/ (train's --tensorboard; extra tensorboard)")
     s.add_argument("--dry-run", action="store_true", help="print the plan and change nothing")
+    s.add_argument("--cost-from", action="append", type=Path, default=[], metavar="ROOT",
+                   help="print what the sweep would cost in core-hours, from the wall times of the runs under ROOT "
+                        "(repeatable; sweep/cost.py), and change nothing")
     s.add_argument("--no-progress", action="store_true", help="no progress bar (still a line per finished run)")
     s.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show full tracebacks on errors")
     add_config_options(s)
@@ -92,6 +95,11 @@ def cmd_sweep(args) -> int:
             raise SweepError(f"{flag} {value} must be >= 0")
     validate(grid)
     specs = grid.runs()
+    if args.cost_from:
+        from . import cost
+        print(cost.format_estimate(grid.name, cost.estimate(specs, cost.measured_rates(args.cost_from)),
+                                   args.cost_from, jobs))
+        return 0
     planned = json.loads(json.dumps({s.folder: {**s.identity(), **resolved_settings(s)} for s in specs}))
     states = check_root(root, specs, planned)
     counts = {k: sum(v == k for v in states.values()) for k in ("done", "resume", "restart", "new")}
