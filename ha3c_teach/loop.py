@@ -195,10 +195,10 @@ class Trainer:
         import signal
         from tqdm.auto import tqdm
         self._t0 = time.perf_counter()
-        moves = count_may_move(self.cfg) and (self.threads is not None or        # this CPU asked first (D41)
-                                              same_bits_at_every_count(self.cfg, self.agent.state_dim,
-                                                                       self.agent.action_dim, self.device))
-        self._threads = ThreadPolicy(self.threads, resumed=self.threads_resumed, moves=moves).__enter__()  # left in `end`
+        policy = ThreadPolicy(self.threads, resumed=self.threads_resumed, moves=count_may_move(self.cfg))
+        if policy.moving:                        # a count that may move: this CPU asked first (D41)
+            policy.moves = same_bits_at_every_count(self.cfg, self.agent.state_dim, self.agent.action_dim, self.device)
+        self._threads = policy.__enter__()       # left in `end`
         self._old_handlers = {}
         try:
             self._begin_rest(signal, tqdm)
