@@ -69,3 +69,22 @@ def test_no_two_replays_share_a_reset_seed(tiny_run):
     with pytest.raises(ValueError, match="at most 100 episodes"):
         final_policy.replay(tiny_run[1], "InvertedPendulum-v4", seed=3, episodes=101)
     assert final_policy.main([str(tiny_run[0]), "--episodes", "101"]) == 2
+
+
+def test_also_current_replays_the_actor_being_trained(tiny_run, tmp_path):
+    """--also-current: a run evaluated with its checkpoint policy gets its current actor's replays on the same reset
+    seeds, equal to `replay(use_checkpoint=False)` and apart from the checkpoint's where the two actors differ."""
+    from ha3c_teach.model_io import load_model
+    root, out = tiny_run
+    dest = tmp_path / "both.json"
+    assert final_policy.main([str(root), "--episodes", "2", "--also-current", "--out", str(dest)]) == 0
+    (row,) = json.loads(dest.read_text())["runs"]
+    assert row["current_episodes"] == final_policy.replay(out, "InvertedPendulum-v4", seed=3, episodes=2,
+                                                           use_checkpoint=False)
+    assert row["episodes"] == final_policy.replay(out, "InvertedPendulum-v4", seed=3, episodes=2)
+    agent = load_model(out / "model.pt")
+    differ = any(not torch.equal(p, q) for p, q in zip(agent.actor.parameters(), agent.checkpoint_actor.parameters()))
+    assert agent.cfg.checkpoints and differ        # the tiny run's two actors are not the same network
+    assert row["current_episodes"] != row["episodes"]
+    assert final_policy.main([str(root), "--episodes", "1", "--out", str(tmp_path / "one.json")]) == 0
+    assert "current_episodes" not in json.loads((tmp_path / "one.json").read_text())["runs"][0]
