@@ -3,9 +3,10 @@
 A sharing run may change its thread count during the run (threads.py) only where that cannot change what it
 computes.  Whether it can depends on the CPU's kernels as much as on the agent: a kernel that splits a sum across
 threads adds in another order at another count.  So a run asks this CPU, once per process and configuration, before
-its count may move: the updates of a fresh agent of the run's own sizes and config that take every branch of the
-update twice (`updates`: two actor updates, which come every `policy_freq` training steps), from one start on one
-random replay, at 1 thread and at torch's default; the same bits for every tensor, or the run decides its count once
+its count may move: 2 x policy_freq updates of a fresh agent of the run's own sizes and config (`updates`: two actor
+updates, which come every `policy_freq` training steps, and the critic's and encoder's between; the target refresh
+and LAP's max-priority reset, a copy and a max, give the same bits at any count and are not reached), from one
+start on one random replay, at 1 thread and at torch's default; the same bits for every tensor, or the run decides its count once
 and keeps it (as the SAC family always does).  It takes a few seconds, and touches neither the run's agent nor any
 global random stream.
 """

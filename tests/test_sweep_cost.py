@@ -10,13 +10,13 @@ from ha3c_teach.lab.sweep import cost
 from ha3c_teach.lab.sweep.grid import RunSpec, SweepError
 
 
-def fake_run(folder, algo, env, seconds_per_interval, warm_intervals=5, config=None, cpu="AMD EPYC"):
+def fake_run(folder, algo, env, seconds_per_interval, warm_intervals=5, config=None, cpu="AMD EPYC", **info):
     """A run folder: `warm_intervals` warm-up intervals of 5,000 steps at 2 s each, then one training interval per
     value of `seconds_per_interval`; wall_s is cumulative, as evaluations.csv keeps it."""
     folder.mkdir(parents=True)
     cfg = make_config(algo, env_id=env).to_dict() if config is None else config
     (folder / "run.json").write_text(json.dumps({"env_id": env, "preset": algo, "config": cfg,
-                                                 "segments": [{"cpu": cpu}]}))
+                                                 "segments": [{"cpu": cpu}], **info}))
     (folder / "sweep_run.json").write_text(json.dumps({"algo": algo}))
     rows, wall, trained = ["step,return_mean,training_steps,wall_s", "0,1,0,0.0"], 0.0, 0
     for i in range(warm_intervals):
@@ -52,26 +52,78 @@ def test_a_run_of_other_sizes_never_prices_one_and_another_env_does_and_says_so(
     rates = cost.measured_rates([tmp_path])
     ha3c, td7, peer = cost.estimate([spec("ha3c", "Hopper-v4"), spec("td7", "Walker2d-v4"), spec("sb3:sac", "Hopper-v4")],
                                     rates)
-    assert ha3c["hours"] is None and ha3c["other_sizes"]                       # batch 256 measured, 512 planned
+    assert ha3c["hours"] is None and "other settings" in ha3c["why"]          # batch 256 measured, 512 planned
     assert td7["hours"] is not None and td7["measured_on"] == "Hopper-v4"
-    assert peer["hours"] is None and not peer["other_sizes"]
+    assert peer["hours"] is None and peer["why"] in ("not measured", "its settings unknown here (the peer's library "
+                                                                      "is not installed)")
     text = cost.format_estimate("t", [ha3c, td7, peer], [tmp_path], 2)
-    assert "measured only at other sizes" in text and "on Hopper-v4 (this env not measured)" in text
-    assert "not in the total (no run of that algo measured at its sizes): ha3c on Hopper-v4; sb3:sac on Hopper-v4" in text
+    assert "measured only with other settings" in text and "on Hopper-v4 (this env not measured)" in text
+    assert "not in the total (no run of that algo trained at its settings): ha3c on Hopper-v4; sb3:sac on Hopper-v4" in text
     (cheaper,) = cost.estimate([spec("ha3c", "Hopper-v4", batch_size=256)], rates)
     assert cheaper["hours"] is not None                                        # the same sizes: priced
 
 
-def test_a_peer_is_priced_by_its_own_runs(tmp_path):
-    fake_run(tmp_path / "sac", "sb3:sac", "Hopper-v4", [300, 200], config={})
+def test_a_peer_is_priced_by_its_own_runs_with_its_own_warm_up(tmp_path):
+    """A peer's run.json as PeerRun writes it: the loop's evaluations in config, the library's values apart."""
+    from ha3c_teach.lab import peers
+    pytest.importorskip("stable_baselines3")
+    hp = peers.hyperparameters("sb3:sac", env_id="Hopper-v4")
+    fake_run(tmp_path / "sac", "sb3:sac", "Hopper-v4", [300, 200], config=peers.loop_settings(),
+             peer={"library": "stable_baselines3"}, hyperparameters=hp)
     (row,) = cost.estimate([spec("sb3:sac", "Hopper-v4")], cost.measured_rates([tmp_path]))
-    assert row["rate"].train_fast == pytest.approx(200 / 5000) and row["hours"] is not None
+    assert row["rate"].train_fast == pytest.approx(200 / 5000) and row["measured_on"] == "Hopper-v4"
+    warm = hp["learning_starts"]                                               # the zoo's 10,000
+    assert row["fast"] == pytest.approx((warm * 2 / 5000 + (300_000 - warm) * 200 / 5000) / 3600)
+    (other,) = cost.estimate([spec("sb3:sac", "Hopper-v4", batch_size=64)], cost.measured_rates([tmp_path]))
+    assert other["hours"] is None and "other settings" in other["why"]
+
+
+def test_the_warm_up_is_the_planned_runs_own(tmp_path):
+    """--small and --start-steps change the warm-up priced, not only the settings matched."""
+    fake_run(tmp_path / "small", "td7", "Hopper-v4", [40, 40], config=make_config("td7", env_id="Hopper-v4",
+                                                                               small=True).to_dict())
+    (row,) = cost.estimate([RunSpec("td7", "Hopper-v4", 0, 20_000, True, (), ())], cost.measured_rates([tmp_path]))
+    warm = make_config("td7", env_id="Hopper-v4", small=True).start_steps      # 1,000, not the paper's 25,000
+    assert warm < 20_000 and row["hours"] == pytest.approx((warm * 2 / 5000 + (20_000 - warm) * 40 / 5000) / 3600)
+    fake_run(tmp_path / "s5k", "td7", "Hopper-v4", [50], config=make_config("td7", env_id="Hopper-v4",
+                                                                         start_steps=5000).to_dict())
+    (row,) = cost.estimate([spec("td7", "Hopper-v4", steps=25_000, start_steps=5000)], cost.measured_rates([tmp_path]))
+    assert row["hours"] == pytest.approx((5000 * 2 / 5000 + 20_000 * 50 / 5000) / 3600)
+    assert "h per run" in cost.format_estimate("t", [row], [tmp_path], 2) and " 0-0 " not in cost.format_estimate(
+        "t", [row], [tmp_path], 2)                                             # 0.11-0.11 h, not rounded to 0
+
+
+def test_a_run_still_in_its_warm_up_prices_nothing_and_hides_nothing(tmp_path):
+    fake_run(tmp_path / "hopper", "td7", "Hopper-v4", [100])
+    fake_run(tmp_path / "walker", "td7", "Walker2d-v4", [])                    # warm-up intervals only
+    (row,) = cost.estimate([spec("td7", "Walker2d-v4")], cost.measured_rates([tmp_path]))
+    assert row["measured_on"] == "Hopper-v4" and row["hours"] is not None
+
+
+def test_a_dmc_short_name_finds_its_runs(tmp_path):
+    fake_run(tmp_path / "w", "td7", "dm_control/walker-run-v0", [90],
+             config=make_config("td7", env_id="dm_control/walker-run-v0").to_dict())
+    fake_run(tmp_path / "h", "td7", "Hopper-v4", [300])
+    (row,) = cost.estimate([spec("td7", "dmc:walker-run")], cost.measured_rates([tmp_path]))
+    assert row["measured_on"] == "dm_control/walker-run-v0" and row["rate"].train_fast == pytest.approx(90 / 5000)
+
+
+def test_unreadable_run_files_are_passed_over(tmp_path):
+    fake_run(tmp_path / "good", "td7", "Hopper-v4", [100])
+    for name, text in (("null", "null"), ("list", "[]"), ("cfg", '{"env_id": "Hopper-v4", "config": "x"}'),
+                       ("segs", '{"env_id": "Hopper-v4", "preset": "td7", "segments": [null]}')):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "run.json").write_text(text)
+        (tmp_path / name / "evaluations.csv").write_text((tmp_path / "good" / "evaluations.csv").read_text())
+    rates = cost.measured_rates([tmp_path])
+    good = [r for (a, e, _), r in rates.items() if a == "td7" and e == "Hopper-v4" and r.train_s]
+    assert good and sum(r.runs for r in good) <= 2                            # the good run (and segs, readable)
 
 
 def test_the_totals_are_never_less_than_the_longest_run():
-    rate = cost.Rate(None, 1.0, 1.0, 0, intervals=1, runs=1, cpus={"x"})
+    rate = cost.Rate(None, 1.0, 1.0, intervals=1, runs=1, cpus={"x"})
     rows = [{"algo": "td7", "env": "Hopper-v4", "runs": 2, "steps": 10, "measured_on": "Hopper-v4", "rate": rate,
-             "fast": 5.0, "hours": 8.0, "other_sizes": False}]
+             "fast": 5.0, "hours": 8.0, "why": None}]
     text = cost.format_estimate("t", rows, ["r"], 2)
     assert "total: 10-16 core-hours; on 2 core(s) here at least 5-8 h" in text
     assert "of 100 cores 5-8 h" in text                                        # 16 core-h over 100 cores: still 8 h
@@ -79,12 +131,15 @@ def test_the_totals_are_never_less_than_the_longest_run():
 
 def test_the_command_prints_the_estimate_and_changes_nothing(tmp_path, capsys):
     fake_run(tmp_path / "runs" / "Hopper-v4" / "td7" / "seed0", "td7", "Hopper-v4", [100, 120])
-    args = ["sweep", "--algos", "td7", "--envs", "Hopper-v4", "--seeds", "0-2", "--steps", "300000",
-            "--out", str(tmp_path / "new")]
-    assert main([*args, "--cost-from", str(tmp_path / "runs")]) == 0
+    args = ["sweep", "--algos", "td7", "--envs", "Hopper-v4", "--seeds", "0-2", "--steps", "300000"]
+    assert main([*args, "--cost-from", str(tmp_path / "runs")]) == 0          # no --out: nothing is written
     out = capsys.readouterr().out
     assert "cost of sweep (3 runs)" in out and "td7" in out and "core-hours" in out
+    assert main([*args, "--out", str(tmp_path / "new"), "--cost-from", str(tmp_path / "runs")]) == 0
     assert not (tmp_path / "new").exists()
+    assert main(["sweep", "--algos", "ha3c", "--envs", "Hopper-v4", "--seeds", "0", "--steps", "1000",
+                 "--cost-from", str(tmp_path / "runs")]) == 0
+    assert "total: nothing priced" in capsys.readouterr().out
     assert main([*args, "--cost-from", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"error: --cost-from {tmp_path / 'nothing'}: no such folder"]

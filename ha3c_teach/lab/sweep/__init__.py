@@ -81,6 +81,15 @@ def cmd_sweep(args) -> int:
     """`sweep`: plan, validate and run the grid; exit 0 done, 1 some failed, 130 interrupted."""
     from tqdm.auto import tqdm
     grid = build_grid(args)
+    if args.cost_from:                           # an estimate: no ROOT, no backend, nothing written
+        from . import cost
+        validate(grid)
+        jobs = default_jobs() if args.jobs is None else args.jobs
+        if jobs < 1:
+            raise SweepError(f"--jobs {jobs} must be >= 1")
+        print(cost.format_estimate(grid.name, cost.estimate(grid.runs(), cost.measured_rates(args.cost_from)),
+                                   args.cost_from, jobs))
+        return 0
     spec_out = load_spec(args.spec).get("out") if args.spec else None
     root = args.out or (Path(spec_out) if spec_out else None)
     if root is None:
@@ -95,11 +104,6 @@ def cmd_sweep(args) -> int:
             raise SweepError(f"{flag} {value} must be >= 0")
     validate(grid)
     specs = grid.runs()
-    if args.cost_from:
-        from . import cost
-        print(cost.format_estimate(grid.name, cost.estimate(specs, cost.measured_rates(args.cost_from)),
-                                   args.cost_from, jobs))
-        return 0
     planned = json.loads(json.dumps({s.folder: {**s.identity(), **resolved_settings(s)} for s in specs}))
     states = check_root(root, specs, planned)
     counts = {k: sum(v == k for v in states.values()) for k in ("done", "resume", "restart", "new")}

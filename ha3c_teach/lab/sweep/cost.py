@@ -5,18 +5,20 @@ evaluations.csv holds the wall time at every evaluation (cumulative over resumes
 between two evaluations gives seconds per environment step, of the warm-up where no update was made
 in it and of training where one was.  Runs on a shared machine are slowed, some intervals several
 times over, by other work (and a run paused with SIGSTOP keeps its clock running), so a (preset, env,
-sizes) gets two rates over its runs' intervals: the fastest, what the CPU gives a run when nothing else
-is running beside the sweep, and the median, what these runs got.  The estimate is the range between.
-Sizes are the config values an update's cost follows (`SIZES`: batch, widths, history, ...), so a
-25K-step run at batch 256 never prices a run at batch 512.  A run of the sweep whose env was not
-measured takes the rate of its preset at its sizes on another env, and says so (an update's cost
-hardly follows the env: the networks' inputs are a small part of them); one never measured at its
-sizes is left out of the totals, and named.
+settings) gets two rates over its runs' intervals: the fastest, what the CPU gives a run when nothing
+else is running beside the sweep, and the median, what these runs got.  The estimate is the range.
+
+Settings are the config values an update's and an evaluation's cost follow (`SIZES` for a preset:
+batch, widths, history, evaluations; `PEER_SIZES` for an `sb3:` peer), so a 25K-step run at batch 256
+never prices a run at batch 512.  A run of the sweep whose env was not measured takes the rate of its
+algo at its settings on another env, and says so (an update's cost follows the env only through the
+networks' first layers); one never measured at its settings is left out of the totals, and named.
 
     core-hours of a run = (warm-up steps x warm-up rate + training steps x training rate) / 3600
 
-with one core per run (each run of a sweep trains on one torch thread).  A machine of J cores needs
-at least core-hours / J hours; a Ray cluster of C cores, core-hours / C.
+with the warm-up of the run's own config (start_steps, a peer's learning_starts) and one core per run
+(each run of a sweep trains on one torch thread).  A machine of J cores needs at least core-hours / J
+hours, a Ray cluster of C cores core-hours / C, and neither less than the longest run.
 """
 from __future__ import annotations
 
@@ -30,16 +32,16 @@ from .grid import SweepError
 
 SIZES = ("agent", "batch_size", "hidden_dim", "zs_dim", "encoder", "history", "k", "N", "conv_channels",
          "lstm_hidden", "policy_freq", "ofe_layers", "ofe_units", "amp", "eval_freq", "eval_episodes")
+PEER_SIZES = ("batch_size", "train_freq", "gradient_steps", "policy_kwargs")    # with eval_freq, eval_episodes
 
 
 @dataclass
 class Rate:
-    """Seconds per environment step of one (algo, env), from `runs` run folders."""
+    """Seconds per environment step of one (algo, env, settings), from `runs` run folders."""
     warmup_s: float | None                      # per step of the warm-up, median (None: no interval measured)
     train_fast: float | None                    # per step of training, the fastest interval
     train_s: float | None                       # per step of training, the median interval
-    warmup_start: int                           # the measured runs' warm-up length (steps)
-    intervals: int = 0                          # training intervals the median is taken over
+    intervals: int = 0                          # training intervals measured
     runs: int = 0
     cpus: set = field(default_factory=set)
 
@@ -52,34 +54,49 @@ def _intervals(csv_path: Path) -> list[tuple[int, float, bool]]:
     return [(s1 - s0, w1 - w0, n1 > n0) for (s0, w0, n0), (s1, w1, n1) in zip(rows, rows[1:]) if s1 > s0 and w1 >= w0]
 
 
+def _key(values: dict, names) -> tuple:
+    return tuple(json.dumps(values.get(k), sort_keys=True) for k in names)
+
+
+def measured_settings(info: dict) -> tuple:
+    """The settings key of a finished or running run, from its run.json (a field an older run did not record:
+    its default)."""
+    config = info.get("config") if isinstance(info.get("config"), dict) else {}
+    if "peer" in info:                          # an sb3: peer: its hyper-parameters and its loop's evaluations
+        return ("peer",) + _key({**(info.get("hyperparameters") or {}), **config},
+                                PEER_SIZES + ("eval_freq", "eval_episodes"))
+    from ...config import Config
+    default = Config().to_dict()
+    return ("preset",) + _key({k: config[k] if config.get(k) is not None else default[k] for k in SIZES}, SIZES)
+
+
+def planned(spec) -> tuple[tuple | None, int | None]:
+    """(settings key, warm-up steps) of a sweep's run as it will train; (None, None) where they cannot be known
+    here (a peer whose library is not installed)."""
+    from ...config import PRESETS, make_config
+    if spec.algo in PRESETS:
+        cfg = make_config(spec.algo, env_id=spec.env, small=spec.small, **spec.overrides)
+        return measured_settings({"config": cfg.to_dict()}), cfg.start_steps
+    from .. import peers
+    try:
+        hp = peers.hyperparameters(spec.algo, spec.small, spec.overrides, env_id=spec.env)
+    except (RuntimeError, KeyError):
+        return None, None
+    info = {"peer": True, "hyperparameters": hp, "config": peers.loop_settings(spec.small, spec.overrides)}
+    return measured_settings(info), int(hp.get("learning_starts") or 0)
+
+
 def _run_algo(folder: Path, info: dict) -> str | None:
     """The algo a run folder was made by: its sweep_run.json's, else run.json's preset."""
     try:
         return json.loads((folder / "sweep_run.json").read_text())["algo"]
-    except (OSError, ValueError, KeyError):
+    except (OSError, ValueError, KeyError, TypeError):
         return info.get("preset")
 
 
-def sizes(config: dict | None) -> tuple | None:
-    """The values of SIZES in a run's config (a field an older run did not record: its default); None for a
-    peer, which has no Config."""
-    if not config:
-        return None
-    from ...config import Config
-    default = Config().to_dict()
-    return tuple(config.get(k, default[k]) if config.get(k) is not None else default[k] for k in SIZES)
-
-
-def planned_sizes(spec) -> tuple | None:
-    """SIZES of the config a sweep's run will train with (None for a peer)."""
-    from ...config import PRESETS, make_config
-    if spec.algo not in PRESETS:
-        return None
-    return sizes(make_config(spec.algo, env_id=spec.env, small=spec.small, **spec.overrides).to_dict())
-
-
 def measured_rates(roots) -> dict[tuple, Rate]:
-    """{(algo, env, sizes): Rate} over every run folder (a run.json beside an evaluations.csv) under `roots`."""
+    """{(algo, env, settings): Rate} over every run folder (a run.json beside an evaluations.csv) under `roots`;
+    a folder whose files cannot be read is passed over."""
     found: dict[tuple, list] = {}
     for root in map(Path, roots):
         if not root.is_dir():
@@ -89,50 +106,47 @@ def measured_rates(roots) -> dict[tuple, Rate]:
             try:
                 info = json.loads(run_json.read_text())
                 pieces = _intervals(folder / "evaluations.csv")
-            except (OSError, ValueError, KeyError):
+                key = (_run_algo(folder, info), info.get("env_id"), measured_settings(info))
+                cpus = {s.get("cpu") or "CPU not recorded" if isinstance(s, dict) else "CPU not recorded"
+                        for s in info.get("segments") or [{}]}
+            except (OSError, ValueError, KeyError, TypeError, AttributeError):
                 continue                                  # not a run folder, or one cut off: nothing to read
-            algo, env = _run_algo(folder, info), info.get("env_id")
-            if algo and env and pieces:
-                found.setdefault((algo, env, sizes(info.get("config"))), []).append((info, pieces))
+            if key[0] and key[1] and pieces:
+                found.setdefault(key, []).append((cpus, pieces))
     rates = {}
     for key, runs in found.items():
-        warm = [sec / steps for steps, sec, trained in (p for _, ps in runs for p in ps) if not trained]
-        train = [sec / steps for steps, sec, trained in (p for _, ps in runs for p in ps) if trained]
-        cpus = {s.get("cpu") or "CPU not recorded" for info, _ in runs for s in info.get("segments") or [{}]}
-        start = int((runs[0][0].get("config") or {}).get("start_steps") or 0)
+        pieces = [p for _, ps in runs for p in ps]
+        warm = [sec / steps for steps, sec, trained in pieces if not trained]
+        train = [sec / steps for steps, sec, trained in pieces if trained]
         rates[key] = Rate(statistics.median(warm) if warm else None, min(train) if train else None,
-                          statistics.median(train) if train else None, start, len(train), len(runs), cpus)
+                          statistics.median(train) if train else None, len(train), len(runs),
+                          set().union(*(c for c, _ in runs)))
     if not rates:
         raise SweepError(f"--cost-from {', '.join(map(str, roots))}: no run folder with evaluations and wall times")
     return rates
 
 
-def _warmup_steps(algo: str, env: str, rate: Rate) -> int:
-    """The warm-up of a run of `algo` on `env`: its preset's start_steps, else the measured runs'."""
-    try:
-        from ...config import make_config
-        return int(make_config(algo, env_id=env).start_steps)
-    except (ValueError, KeyError, TypeError):
-        return rate.warmup_start
-
-
 def estimate(specs, rates: dict) -> list[dict]:
-    """One row per (algo, env, sizes) of the sweep's runs: runs, steps, the rate used and where it was measured,
+    """One row per (algo, env, settings) of the sweep's runs: runs, steps, the rate used and where it was measured,
     and hours per run at the fastest and the median rate (`fast`, `hours`; None where the algo was never
-    measured at those sizes)."""
+    trained at those settings)."""
+    from ...envs import resolve_env_id
+    trained = {k: r for k, r in rates.items() if r.train_s is not None}     # a run still in its warm-up prices nothing
     groups: dict[tuple, list] = {}
     for s in specs:
-        groups.setdefault((s.algo, s.env, planned_sizes(s)), []).append(s)
+        groups.setdefault((s.algo, resolve_env_id(s.env), *planned(s)), []).append(s)
     rows = []
-    for (algo, env, size), runs in groups.items():
-        measured_on = env if (algo, env, size) in rates else next((e for a, e, z in rates if (a, z) == (algo, size)),
-                                                                  None)
-        rate = rates.get((algo, measured_on, size))
-        other_sizes = rate is None and any(a == algo for a, _, _ in rates)
+    for (algo, env, settings, warmup), runs in groups.items():
+        measured_on = env if (algo, env, settings) in trained else next(
+            (e for a, e, z in trained if (a, z) == (algo, settings)), None)
+        rate = trained.get((algo, measured_on, settings))
         row = {"algo": algo, "env": env, "runs": len(runs), "steps": runs[0].steps, "measured_on": measured_on,
-               "rate": rate, "fast": None, "hours": None, "other_sizes": other_sizes}
-        if rate is not None and rate.train_s is not None:
-            warm = min(_warmup_steps(algo, env, rate), runs[0].steps)
+               "rate": rate, "fast": None, "hours": None,
+               "why": None if rate else ("its settings unknown here (the peer's library is not installed)"
+                                         if settings is None else "measured only with other settings (batch, widths, "
+                                         "evaluations)" if any(a == algo for a, _, _ in trained) else "not measured")}
+        if rate is not None:
+            warm = min(warmup, runs[0].steps)
             warm_s = rate.warmup_s if rate.warmup_s is not None else rate.train_s
             row["fast"], row["hours"] = ((warm * warm_s + (runs[0].steps - warm) * per_step) / 3600
                                          for per_step in (rate.train_fast, rate.train_s))
@@ -140,8 +154,13 @@ def estimate(specs, rates: dict) -> list[dict]:
     return rows
 
 
+def _h(x: float) -> str:
+    """Hours as the table prints them: whole hours from 10 on, two significant digits below."""
+    return f"{x:,.0f}" if x >= 10 else f"{x:.2g}"
+
+
 def format_estimate(name: str, rows: list[dict], roots, jobs: int) -> str:
-    """The estimate as the command prints it: a line per (algo, env, sizes), then the totals, each as the
+    """The estimate as the command prints it: a line per (algo, env, settings), then the totals, each as the
     range from the fastest interval's rate to the median's."""
     n = sum(r["runs"] for r in rows)
     lines = [f"cost of sweep{' ' + name if name else ''} ({n} runs), from the wall times of the runs in "
@@ -155,25 +174,28 @@ def format_estimate(name: str, rows: list[dict], roots, jobs: int) -> str:
         rate = r["rate"]
         if r["hours"] is None:
             missing.setdefault(r["algo"], []).append(r["env"])
-            why = "measured only at other sizes (batch, widths)" if r["other_sizes"] else "not measured"
             lines.append(f"  {r['algo']:10s} {r['env']:16s} {r['runs']:4d} {r['steps']:10,d} {'-':>15s} {'-':>12s} "
-                         f"{'-':>15s}  {why}")
+                         f"{'-':>15s}  {r['why']}")
             continue
         fast, slow = fast + r["fast"] * r["runs"], slow + r["hours"] * r["runs"]
         long_fast, long_slow = max(long_fast, r["fast"]), max(long_slow, r["hours"])
         where = (f"{rate.runs} run(s), {rate.intervals} intervals" if r["measured_on"] == r["env"]
                  else f"on {r['measured_on']} (this env not measured)")
         per_5k = f"{rate.train_fast * 5000:.0f}-{rate.train_s * 5000:.0f}"
-        per_run = f"{r['fast']:.0f}-{r['hours']:.0f}"
-        core_h = f"{r['fast'] * r['runs']:,.0f}-{r['hours'] * r['runs']:,.0f}"
-        lines.append(f"  {r['algo']:10s} {r['env']:16s} {r['runs']:4d} {r['steps']:10,d} {per_5k:>15s} {per_run:>12s} "
-                     f"{core_h:>15s}  {where}; {', '.join(sorted(rate.cpus))}")
-    def wall(cores):            # hours on `cores`: the core-hours spread evenly, never less than the longest run
-        return f"{max(fast / cores, long_fast):,.0f}-{max(slow / cores, long_slow):,.0f} h"
-    lines.append(f"total: {fast:,.0f}-{slow:,.0f} core-hours; on {jobs} core(s) here at least {wall(jobs)}; on a "
-                 f"Ray cluster (--backend ray) of 100 cores {wall(100)}, of 1,000 cores {wall(1000)} (no less than "
-                 "the longest run)")
+        lines.append(f"  {r['algo']:10s} {r['env']:16s} {r['runs']:4d} {r['steps']:10,d} {per_5k:>15s} "
+                     f"{_h(r['fast']) + '-' + _h(r['hours']):>12s} "
+                     f"{_h(r['fast'] * r['runs']) + '-' + _h(r['hours'] * r['runs']):>15s}  "
+                     f"{where}; {', '.join(sorted(rate.cpus))}")
+    if slow == 0:
+        lines.append("total: nothing priced (no run of the sweep's algos trained at their settings under "
+                     f"{', '.join(map(str, roots))})")
+    else:
+        def wall(cores):        # hours on `cores`: the core-hours spread evenly, never less than the longest run
+            return f"{_h(max(fast / cores, long_fast))}-{_h(max(slow / cores, long_slow))} h"
+        lines.append(f"total: {_h(fast)}-{_h(slow)} core-hours; on {jobs} core(s) here at least {wall(jobs)}; on a "
+                     f"Ray cluster (--backend ray) of 100 cores {wall(100)}, of 1,000 cores {wall(1000)} (no less "
+                     "than the longest run)")
     if missing:
-        lines.append("not in the total (no run of that algo measured at its sizes): " +
+        lines.append("not in the total (no run of that algo trained at its settings): " +
                      "; ".join(f"{algo} on {', '.join(envs)}" for algo, envs in missing.items()))
     return "\n".join(lines)
