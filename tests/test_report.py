@@ -241,6 +241,11 @@ def test_one_seed_gets_no_interval_rather_than_a_zero_width_one(tmp_path):
     assert g["td3"]["mean_t"]["low"] < 2 < g["td3"]["mean_t"]["high"]
     row = next(line for line in tables.format_table(summary).splitlines() if " ha3c " in line)
     assert row.count("[no interval: 1 seed]") == 2 and "[5.0, 5.0]" not in row
+    # the comparison of a one-seed group: P(X > Y) resampled from one seed, and Welch's difference, no interval
+    (p,) = summary["probability_of_improvement"]
+    assert np.isnan(p["low"]) and np.isnan(p["welch_difference"]["low"])
+    line = next(line for line in tables.format_table(summary).splitlines() if "P(" in line)
+    assert line.count("[no interval: 1 seed]") == 2 and "nan" not in line and "[1.00, 1.00]" not in line
 
 
 def test_fieller_without_variance_uses_the_limiting_degrees_of_freedom(tmp_path, capsys):

@@ -68,6 +68,8 @@ def summarize(runs: list[dict], step: int | None = None, score: str = "final", c
         pairs = _pairs(algos, compare)
         for x, y in pairs:
             p = probability_of_improvement(groups[(env, x)][score], groups[(env, y)][score], reps, level, seed)
+            if min(len(groups[(env, x)][score]), len(groups[(env, y)][score])) < 2:
+                p = {**p, "low": float("nan"), "high": float("nan")}   # one seed resampled alone: no interval
             diff = dict(zip(("point", "low", "high"), difference_ci(groups[(env, x)][score], groups[(env, y)][score], level)))
             entry = {"env": env, "x": x, "y": y, **p, "welch_difference": diff}
             if power:

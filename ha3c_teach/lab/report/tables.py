@@ -41,8 +41,7 @@ def format_table(summary: dict) -> str:
         lines.append(f"probability of improvement and difference of mean {s} scores ({pct} CIs):")
         for p in summary["probability_of_improvement"]:
             d = p["welch_difference"]
-            lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {p['point']:.2f} [{p['low']:.2f}, {p['high']:.2f}]; "
-                         f"mean difference {d['point']:.1f} [{d['low']:.1f}, {d['high']:.1f}] (Welch)")
+            lines.append(f"  {p['env']}: P({p['x']} > {p['y']}) = {_est(p, 2)}; mean difference {_est(d)} (Welch)")
             if "detectable" in p:
                 lines.append("    " + _detectable(p["detectable"], pct))
     if summary.get("normalised_scores"):
@@ -80,10 +79,10 @@ def _detectable(d: dict, pct: str) -> str:
     return text
 
 
-def _est(e: dict) -> str:
+def _est(e: dict, digits: int = 1) -> str:
     if np.isnan(e["low"]):
-        return f"{e['point']:.1f} [no interval: 1 seed]"
-    return f"{e['point']:.1f} [{e['low']:.1f}, {e['high']:.1f}]"
+        return f"{e['point']:.{digits}f} [no interval: 1 seed]"
+    return f"{e['point']:.{digits}f} [{e['low']:.{digits}f}, {e['high']:.{digits}f}]"
 
 
 def _safe(name: str) -> str:
