@@ -236,7 +236,8 @@ def test_a_larger_grid_adds_runs_and_keeps_the_finished_ones(swept, capsys):
     assert main(["sweep", "--out", str(root), *_with(GRID, "--seeds", "0,1,2"), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "6 runs" in out and "(4 done, 0 to resume, 2 to start)" in out
-    plan = dict(line.split()[::-1] for line in out.splitlines()[1:])
+    plan = dict(line.split()[::-1] for line in out.splitlines()[1:] if line.startswith("  "))
+    assert out.splitlines()[-1].startswith("time left, from the wall times of this root's runs")
     assert plan[f"{ENV}/ha3c/seed2"] == "new" and plan[f"{ENV}/ha3c/seed0"] == "done"
 
 

@@ -151,3 +151,18 @@ def test_the_command_prints_the_estimate_and_changes_nothing(tmp_path, capsys):
 def test_no_rates_is_an_error():
     with pytest.raises(SweepError):
         cost.measured_rates([])
+
+
+def test_a_sweep_that_goes_on_says_the_time_left_from_its_own_runs(tmp_path):
+    """A resumed run is priced from its steps done; a finished one costs nothing more; a new one all its steps."""
+    root = tmp_path / "root"
+    fake_run(root / "Hopper-v4" / "td7" / "seed0", "td7", "Hopper-v4", [100, 100, 100])     # at step 40,000
+    info = json.loads((root / "Hopper-v4" / "td7" / "seed0" / "run.json").read_text())
+    (root / "Hopper-v4" / "td7" / "seed0" / "run.json").write_text(json.dumps({**info, "steps_done": 40_000}))
+    specs = [RunSpec("td7", "Hopper-v4", s, 100_000, False, (), ()) for s in (0, 1)]
+    line = cost.time_left(specs, root, jobs=1)
+    warm = make_config("td7", env_id="Hopper-v4").start_steps                 # 25,000
+    seed0 = 60_000 * 100 / 5000 / 3600                                        # its warm-up is behind it
+    seed1 = (warm * 2 / 5000 + (100_000 - warm) * 100 / 5000) / 3600
+    assert line.startswith("time left") and f"{seed0 + seed1:.2g}-{seed0 + seed1:.2g} core-hours" in line
+    assert cost.time_left(specs, tmp_path / "empty_root_absent", jobs=1) is None

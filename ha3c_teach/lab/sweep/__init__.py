@@ -110,10 +110,18 @@ def cmd_sweep(args) -> int:
     head = (f"sweep{' ' + grid.name if grid.name else ''}: {len(specs)} runs in {root} ({counts['done']} done, {counts['resume']} to resume, "
             f"{counts['restart'] + counts['new']} to start), {args.backend} backend, {jobs} at a time")
     print(head, flush=True)
+    left = None
+    if (counts["resume"] or counts["done"]) and args.backend == "local":     # runs of this root to price from
+        from .cost import time_left
+        left = time_left([s for s in specs if states[s.folder] != "done"], root, jobs)
     if args.dry_run:
         for s in specs:
             print(f"  {states[s.folder]:8s} {s.folder}")
+        if left:
+            print(left)
         return 0
+    if left:
+        print(left, flush=True)
     root.mkdir(parents=True, exist_ok=True)
     driver_lock = open(root / ".sweep.lock", "a")
     if not try_lock(driver_lock):

@@ -126,6 +126,52 @@ def measured_rates(roots) -> dict[tuple, Rate]:
     return rates
 
 
+def _lookup(trained: dict, algo: str, env: str, settings) -> tuple[str | None, Rate | None]:
+    """(the env measured, its rate) for a run of algo on env at settings: env's own, else another env's."""
+    measured_on = env if (algo, env, settings) in trained else next(
+        (e for a, e, z in trained if (a, z) == (algo, settings)), None)
+    return measured_on, trained.get((algo, measured_on, settings))
+
+
+def _hours(rate: Rate, warm: int, train: int) -> tuple[float, float]:
+    """(fastest, median) hours of `warm` warm-up steps and `train` training steps at `rate`."""
+    warm_s = rate.warmup_s if rate.warmup_s is not None else rate.train_s
+    return tuple((warm * warm_s + train * per_step) / 3600 for per_step in (rate.train_fast, rate.train_s))
+
+
+def time_left(specs, root: Path, jobs: int) -> str | None:
+    """One line for a sweep that goes on: the hours its runs not done still need, priced from ROOT's own runs
+    (a run resumed from its steps done); None where ROOT holds nothing to price from."""
+    from ...envs import resolve_env_id
+    try:
+        rates = {k: r for k, r in measured_rates([root]).items() if r.train_s is not None}
+    except SweepError:
+        return None
+    fast = slow = long_fast = long_slow = 0.0
+    unpriced = 0
+    for s in specs:
+        try:
+            info = json.loads((Path(root) / s.folder / "run.json").read_text())
+            done = int(info.get("steps_done") or 0)
+        except (OSError, ValueError, TypeError, AttributeError):
+            info, done = {}, 0                     # not started, or its run.json unreadable: all of it is left
+        if isinstance(info, dict) and info.get("finished"):
+            continue
+        settings, warm = planned(s)
+        _, rate = _lookup(rates, s.algo, resolve_env_id(s.env), settings)
+        if rate is None:
+            unpriced += 1
+            continue
+        left_warm = max(0, min(warm, s.steps) - done)
+        f, m = _hours(rate, left_warm, max(0, s.steps - max(done, min(warm, s.steps))))
+        fast, slow, long_fast, long_slow = fast + f, slow + m, max(long_fast, f), max(long_slow, m)
+    if slow == 0:
+        return None
+    tail = f"; {unpriced} run(s) not priced" if unpriced else ""
+    return (f"time left, from the wall times of this root's runs (sweep/cost.py): {_h(fast)}-{_h(slow)} core-hours, "
+            f"at least {_h(max(fast / jobs, long_fast))}-{_h(max(slow / jobs, long_slow))} h at {jobs} at a time{tail}")
+
+
 def estimate(specs, rates: dict) -> list[dict]:
     """One row per (algo, env, settings) of the sweep's runs: runs, steps, the rate used and where it was measured,
     and hours per run at the fastest and the median rate (`fast`, `hours`; None where the algo was never
@@ -137,9 +183,7 @@ def estimate(specs, rates: dict) -> list[dict]:
         groups.setdefault((s.algo, resolve_env_id(s.env), *planned(s)), []).append(s)
     rows = []
     for (algo, env, settings, warmup), runs in groups.items():
-        measured_on = env if (algo, env, settings) in trained else next(
-            (e for a, e, z in trained if (a, z) == (algo, settings)), None)
-        rate = trained.get((algo, measured_on, settings))
+        measured_on, rate = _lookup(trained, algo, env, settings)
         row = {"algo": algo, "env": env, "runs": len(runs), "steps": runs[0].steps, "measured_on": measured_on,
                "rate": rate, "fast": None, "hours": None,
                "why": None if rate else ("its settings unknown here (the peer's library is not installed)"
@@ -147,9 +191,7 @@ def estimate(specs, rates: dict) -> list[dict]:
                                          "evaluations)" if any(a == algo for a, _, _ in trained) else "not measured")}
         if rate is not None:
             warm = min(warmup, runs[0].steps)
-            warm_s = rate.warmup_s if rate.warmup_s is not None else rate.train_s
-            row["fast"], row["hours"] = ((warm * warm_s + (runs[0].steps - warm) * per_step) / 3600
-                                         for per_step in (rate.train_fast, rate.train_s))
+            row["fast"], row["hours"] = _hours(rate, warm, runs[0].steps - warm)
         rows.append(row)
     return rows
 
