@@ -77,16 +77,22 @@ def add_parser(sub, add_config_options) -> None:
     add_config_options(s)
 
 
+def _jobs(args) -> int:
+    """--jobs, or the cores; refused below 1."""
+    jobs = default_jobs() if args.jobs is None else args.jobs
+    if jobs < 1:
+        raise SweepError(f"--jobs {jobs} must be >= 1")
+    return jobs
+
+
 def cmd_sweep(args) -> int:
     """`sweep`: plan, validate and run the grid; exit 0 done, 1 some failed, 130 interrupted."""
     from tqdm.auto import tqdm
     grid = build_grid(args)
     if args.cost_from:                           # an estimate: no ROOT, no backend, nothing written
         from . import cost
+        jobs = _jobs(args)
         validate(grid)
-        jobs = default_jobs() if args.jobs is None else args.jobs
-        if jobs < 1:
-            raise SweepError(f"--jobs {jobs} must be >= 1")
         print(cost.format_estimate(grid.name, cost.estimate(grid.runs(), cost.measured_rates(args.cost_from)),
                                    args.cost_from, jobs))
         return 0
@@ -94,9 +100,7 @@ def cmd_sweep(args) -> int:
     root = args.out or (Path(spec_out) if spec_out else None)
     if root is None:
         raise SweepError("--out ROOT is required: the folder that holds the sweep's runs")
-    jobs = default_jobs() if args.jobs is None else args.jobs
-    if jobs < 1:
-        raise SweepError(f"--jobs {jobs} must be >= 1")
+    jobs = _jobs(args)
     if args.backend == "ray":
         check_ray(args.address)                  # in seconds, before any plan, index or progress bar
     for flag, value in (("--save-every", args.save_every), ("--save-states", args.save_states)):

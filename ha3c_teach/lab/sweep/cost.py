@@ -107,7 +107,7 @@ def measured_rates(roots) -> dict[tuple, Rate]:
                 info = json.loads(run_json.read_text())
                 pieces = _intervals(folder / "evaluations.csv")
                 key = (_run_algo(folder, info), info.get("env_id"), measured_settings(info))
-                cpus = {s.get("cpu") or "CPU not recorded" if isinstance(s, dict) else "CPU not recorded"
+                cpus = {(s.get("cpu") if isinstance(s, dict) else None) or "CPU not recorded"
                         for s in info.get("segments") or [{}]}
             except (OSError, ValueError, KeyError, TypeError, AttributeError):
                 continue                                  # not a run folder, or one cut off: nothing to read
@@ -126,6 +126,11 @@ def measured_rates(roots) -> dict[tuple, Rate]:
     return rates
 
 
+def _trained(rates: dict) -> dict:
+    """The rates that can price a run: those with a training interval (a run still in its warm-up prices nothing)."""
+    return {k: r for k, r in rates.items() if r.train_s is not None}
+
+
 def _lookup(trained: dict, algo: str, env: str, settings) -> tuple[str | None, Rate | None]:
     """(the env measured, its rate) for a run of algo on env at settings: env's own, else another env's."""
     measured_on = env if (algo, env, settings) in trained else next(
@@ -139,12 +144,17 @@ def _hours(rate: Rate, warm: int, train: int) -> tuple[float, float]:
     return tuple((warm * warm_s + train * per_step) / 3600 for per_step in (rate.train_fast, rate.train_s))
 
 
+def _wall(fast: float, slow: float, long_fast: float, long_slow: float, cores: int) -> str:
+    """Hours on `cores` as a range: the core-hours spread evenly, never less than the longest run."""
+    return f"{_h(max(fast / cores, long_fast))}-{_h(max(slow / cores, long_slow))} h"
+
+
 def time_left(specs, root: Path, jobs: int) -> str | None:
     """One line for a sweep that goes on: the hours its runs not done still need, priced from ROOT's own runs
     (a run resumed from its steps done); None where ROOT holds nothing to price from."""
     from ...envs import resolve_env_id
     try:
-        rates = {k: r for k, r in measured_rates([root]).items() if r.train_s is not None}
+        rates = _trained(measured_rates([root]))
     except SweepError:
         return None
     fast = slow = long_fast = long_slow = 0.0
@@ -169,7 +179,7 @@ def time_left(specs, root: Path, jobs: int) -> str | None:
         return None
     tail = f"; {unpriced} run(s) not priced" if unpriced else ""
     return (f"time left, from the wall times of this root's runs (sweep/cost.py): {_h(fast)}-{_h(slow)} core-hours, "
-            f"at least {_h(max(fast / jobs, long_fast))}-{_h(max(slow / jobs, long_slow))} h at {jobs} at a time{tail}")
+            f"at least {_wall(fast, slow, long_fast, long_slow, jobs)} at {jobs} at a time{tail}")
 
 
 def estimate(specs, rates: dict) -> list[dict]:
@@ -177,7 +187,7 @@ def estimate(specs, rates: dict) -> list[dict]:
     and hours per run at the fastest and the median rate (`fast`, `hours`; None where the algo was never
     trained at those settings)."""
     from ...envs import resolve_env_id
-    trained = {k: r for k, r in rates.items() if r.train_s is not None}     # a run still in its warm-up prices nothing
+    trained = _trained(rates)
     groups: dict[tuple, list] = {}
     for s in specs:
         groups.setdefault((s.algo, resolve_env_id(s.env), *planned(s)), []).append(s)
@@ -232,8 +242,8 @@ def format_estimate(name: str, rows: list[dict], roots, jobs: int) -> str:
         lines.append("total: nothing priced (no run of the sweep's algos trained at their settings under "
                      f"{', '.join(map(str, roots))})")
     else:
-        def wall(cores):        # hours on `cores`: the core-hours spread evenly, never less than the longest run
-            return f"{_h(max(fast / cores, long_fast))}-{_h(max(slow / cores, long_slow))} h"
+        def wall(cores):
+            return _wall(fast, slow, long_fast, long_slow, cores)
         lines.append(f"total: {_h(fast)}-{_h(slow)} core-hours; on {jobs} core(s) here at least {wall(jobs)}; on a "
                      f"Ray cluster (--backend ray) of 100 cores {wall(100)}, of 1,000 cores {wall(1000)} (no less "
                      "than the longest run)")
