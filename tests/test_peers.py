@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from ha3c_teach import segments
 from ha3c_teach.lab import peers, zoo
 from ha3c_teach.lab.cli import main
 from ha3c_teach.results import EVAL_COLUMNS
@@ -40,6 +41,11 @@ def test_sb3_sac_smoke_run_writes_our_files(tmp_path):
     assert "rl-baselines3-zoo" in info["hyperparameters_source"] and info["peer"]["class"] == "SAC"
     assert info["packages"]["stable-baselines3"]
     assert (out / "model.zip").exists()
+    # one process made it: one segment, as a preset's run.json has, with the CPU that a cost estimate names
+    (seg,) = info["segments"]
+    assert (seg["step_from"], seg["step_to"], seg["ended"]) == (0, 600, "finished")
+    assert seg["training_steps_to"] == info["training_steps"] and seg["threads"] == 1
+    assert seg["cpu"] == segments.cpu_model() and 0 < seg["wall_s"] <= info["wall_s"]
 
 
 def test_peer_hyperparameters_are_stated():

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import results
+from .. import results, segments
 from ..config import SMALL_BUDGET, Config
 from .zoo import MUJOCO_DEFAULTS, ZOO_TABLE, task_name, zoo_entries
 
@@ -206,6 +206,9 @@ class PeerRun:
         self.t, self.stopped, self.finished = 0, None, False
         self.commit = results.git_commit()
         self._t0 = time.perf_counter()
+        # one process makes a peer run (the library's state is not saved), so its run.json has one segment
+        self.segment = segments.open_segment(commit=self.commit, device=str(self.device),
+                                             threads=__import__("torch").get_num_threads(), step=0, training_steps=0)
 
     @property
     def wall_s(self) -> float:
@@ -246,6 +249,9 @@ class PeerRun:
             "packages": {**results.package_versions(), **library_versions()}, "git_commit": self.commit,
             "machine": results.machine(), "wall_s": round(self.wall_s, 2),
             "training_steps": int(getattr(self.model, "_n_updates", 0)),
+            "segments": [segments.advance(self.segment, step=self.t, wall_s=self.wall_s,
+                                          training_steps=int(getattr(self.model, "_n_updates", 0)),
+                                          ended="finished" if self.finished else self.stopped)],
         }
 
     def write(self) -> None:
