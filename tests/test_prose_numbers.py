@@ -22,7 +22,7 @@ from prose_numbers_allowed import ALLOWED, COMPUTED
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = Path(os.environ.get("HA3C_CHECK_NOTEBOOKS", ROOT / "notebooks"))
-STEMS = sorted(p.stem for p in (ROOT / "notebooks").glob("0[0-7]*.ipynb"))
+STEMS = sorted(p.stem for p in (ROOT / "notebooks").glob("0[0-9]*.ipynb"))
 
 
 def _computed(stem, token):

@@ -8,7 +8,9 @@ from ha3c_teach.toys import finite_mdp as fm
 
 # Exercise A.  A prediction from the greedy actions alone ("they all agree, so every merge keeps the policy") is
 # the trap: Q iteration over a merged code solves the merged MDP, whose rewards and transitions are averages of
-# its members', and its argmax can differ from the members' common greedy action when their action gaps are small.
+# its members'.  That moves the values of every state that can reach the code, merged or not, and a state whose
+# action gap is small can flip: here merges 0+3 and 2+3 flip the unmerged state 1 (gap 0.013), while merge 0+1,
+# which holds that state, keeps the policy.
 # The window encoder is the lifted MDP itself, so it gives Q*(s_t, a) exactly.  Measure each one:
 lifted = exercises.a_lift()
 V_star = fm.optimal_values(lifted.base)[0][lifted.current]

@@ -59,8 +59,9 @@ def check_greedy_kept(answer) -> bool:
         return graded("greedy/all_kept", f"{len(wrong)} of {len(A_ENCODERS)} wrong: the states share their greedy "
                       "action here, but is that enough?",
                       "Q iteration over a merged code optimises the merged MDP, whose rewards and transitions are "
-                      "averages: its greedy action can differ from the members' common one when their action gaps "
-                      "are small. Measure it: greedy on encoded_q, then policy_value on the lift")
+                      "averages: that changes the values of every state that can reach the code, merged or not, and "
+                      "any state whose action gap is small can change its greedy action. Measure it: greedy on "
+                      "encoded_q, then policy_value on the lift")
     if not any(answer[k] for k in merges):
         return graded("greedy/merge_breaks", f"{len(wrong)} of {len(A_ENCODERS)} wrong: a merge of states with "
                       "different Q* does not always change the greedy action",
